@@ -1,0 +1,466 @@
+"""Discrete inverted-pendulum model (DIPM) foot placement (paper Eqs 37-44), numpy only.
+
+The COM of the robot, held at a constant height z_c by the posture controller, moves in each
+horizontal plane like a linear inverted pendulum (LIPM) on the support foot p_g:
+
+    pddot_c = omega^2 (p_c - p_g),  omega = sqrt(g / z_c)  [1/s].
+
+Sampling once per step period T gives Eq 37; appending the support point as a state (the
+landing point is chosen one step in advance) gives the augmented Eq 38,
+
+    x(k+1) = A x(k) + B u(k),  x = [p_c, pdot_c, p_g],  u(k) = p_g(k+1) = p_g^ref,
+
+and the landing point is chosen by the state feedback of Eq 39,
+
+    u(k) = f . (x(k) - x^cmd(k)) + p_g^cmd(k+1),
+
+so the tracking error obeys e(k+1) = (A + B f^T) e(k).
+
+Erratum (checked in tests/test_pendulum.py): the gains printed as Eqs 40-42 are exactly -f, i.e.
+they place the poles only with the feedback sign of Eq 39 flipped (u = -f_printed . e + ...);
+with Eq 39 as printed they do not. Here f is derived by coefficient matching (see
+``placement_gains``) for the sign of Eq 39 as printed.
+
+Frames: all positions are horizontal coordinates of the world frame W (x forward, y left,
+z up) [m]; the sagittal plane is x, the lateral plane is y. Step k is the support phase that
+starts at the touchdown time t_k = t0 + k T; the support foot of step k is p_g(k).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "FootPlacementPlanner",
+    "PeriodicGait",
+    "dipm_matrices",
+    "dipm_step_matrices",
+    "lipm_omega",
+    "lipm_state",
+    "placement_gains",
+    "printed_gains",
+    "swing_acceleration",
+    "swing_position",
+    "swing_velocity",
+]
+
+# Reject pole placement when the (dimensionless) controllability matrix is this ill conditioned:
+# the gains would then carry no significant digits in double precision.
+_MAX_CONTROLLABILITY_COND = 1e12
+
+
+# --------------------------------------------------------------------------------------------
+# input validation
+# --------------------------------------------------------------------------------------------
+
+
+def _scalar(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """Return ``value`` as a finite float or raise ValueError naming ``name``."""
+    if isinstance(value, bool | np.bool_):
+        raise ValueError(f"{name} must be a real number, got a bool")
+    if np.ndim(value) != 0:
+        raise ValueError(f"{name} must be a scalar, got shape {np.shape(value)}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
+    if not np.isfinite(x):
+        raise ValueError(f"{name} must be finite, got {x}")
+    if positive and not x > 0.0:
+        raise ValueError(f"{name} must be > 0, got {x}")
+    if nonnegative and not x >= 0.0:
+        raise ValueError(f"{name} must be >= 0, got {x}")
+    return x
+
+
+def _array(name: str, value, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """Return ``value`` as a finite float array (of ``shape`` if given) or raise ValueError."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real array, got {value!r}") from exc
+    if shape is not None and a.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {a}")
+    return a
+
+
+def _step_index(name: str, k) -> np.ndarray:
+    """Return ``k`` as an int array of non-negative step indices or raise ValueError."""
+    a = np.asarray(k)
+    if a.dtype == bool or not np.issubdtype(a.dtype, np.integer):
+        if not (np.issubdtype(a.dtype, np.floating) and np.all(np.isfinite(a))):
+            raise ValueError(f"{name} must be an integer step index, got {k!r}")
+        if not np.all(a == np.round(a)):
+            raise ValueError(f"{name} must be an integer step index, got {k!r}")
+    a = a.astype(np.int64)
+    if np.any(a < 0):
+        raise ValueError(f"{name} must be >= 0, got {k!r}")
+    return a
+
+
+def _phase(name: str, m) -> np.ndarray:
+    """Return the swing phase ``m`` as a float array in [0, 1] or raise ValueError."""
+    a = _array(name, m)
+    if a.ndim > 1:
+        raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {a.shape}")
+    if np.any(a < 0.0) or np.any(a > 1.0):
+        raise ValueError(f"{name} must lie in [0, 1], got {m!r}")
+    return a
+
+
+# --------------------------------------------------------------------------------------------
+# pendulum model
+# --------------------------------------------------------------------------------------------
+
+
+def lipm_omega(com_height: float, g: float = 9.81) -> float:
+    """Return the LIPM natural frequency omega = sqrt(g / z_c) [1/s] for COM height z_c [m]."""
+    z_c = _scalar("com_height", com_height, positive=True)
+    g = _scalar("g", g, positive=True)
+    return float(np.sqrt(g / z_c))
+
+
+def _cosh_sinh(omega: float, T: float) -> tuple[float, float]:
+    """Return (cosh(omega T), sinh(omega T)) after validating omega > 0, T > 0."""
+    omega = _scalar("omega", omega, positive=True)
+    T = _scalar("T", T, positive=True)
+    with np.errstate(over="ignore"):
+        c, s = float(np.cosh(omega * T)), float(np.sinh(omega * T))
+    if not (np.isfinite(c) and np.isfinite(s)):
+        raise ValueError(f"omega*T = {omega * T} overflows cosh/sinh")
+    return c, s
+
+
+def dipm_step_matrices(omega: float, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (A (2,2), B (2,)) of Eq 37, [p_c, pdot_c](k+1) = A [p_c, pdot_c](k) + B p_g(k)."""
+    c, s = _cosh_sinh(omega, T)
+    A = np.array([[c, s / omega], [omega * s, c]])  # Eq 37
+    B = np.array([1.0 - c, -omega * s])
+    return A, B
+
+
+def dipm_matrices(omega: float, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Return (A (3,3), B (3,)) of Eq 38: state [p_c [m], pdot_c [m/s], p_g [m]], input p_g^ref."""
+    A2, B2 = dipm_step_matrices(omega, T)
+    A = np.zeros((3, 3))
+    A[:2, :2] = A2  # Eq 38: the pendulum block of Eq 37 ...
+    A[:2, 2] = B2  # ... driven by the current support point p_g(k)
+    B = np.array([0.0, 0.0, 1.0])  # p_g(k+1) = p_g^ref(k): one step delay
+    return A, B
+
+
+def _characteristic_coefficients(poles) -> np.ndarray:
+    """Return real [alpha2, alpha1, alpha0] of prod(z - pole) = z^3 + a2 z^2 + a1 z + a0."""
+    try:
+        p = np.asarray(poles, dtype=complex)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"poles must be 3 numbers, got {poles!r}") from exc
+    if p.shape != (3,):
+        raise ValueError(f"poles must have shape (3,), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"poles must be finite, got {poles!r}")
+    # Complex poles must come in conjugate pairs: match each pole with a conjugate partner.
+    scale = max(1.0, float(np.max(np.abs(p))))
+    unmatched = list(p)
+    while unmatched:
+        z = unmatched.pop(0)
+        if abs(z.imag) <= 1e-12 * scale:
+            continue
+        partner = [abs(w - np.conj(z)) for w in unmatched]
+        if not partner or min(partner) > 1e-9 * scale:
+            raise ValueError(f"poles must be real or complex-conjugate pairs, got {poles!r}")
+        unmatched.pop(int(np.argmin(partner)))
+    coefficients = np.poly(p)
+    return np.real(coefficients[1:])
+
+
+def _check_controllable(omega: float, T: float) -> None:
+    """Raise ValueError when Eq 38 is (numerically) not controllable for this omega, T."""
+    c, s = _cosh_sinh(omega, T)
+    # Controllability matrix [B, AB, A^2 B] with the velocity row scaled by 1/omega
+    # (dimensionless); det = 2 s (1 - c), zero only for omega T = 0.
+    C = np.array(
+        [
+            [0.0, 1.0 - c, c - c * c - s * s],
+            [0.0, -s, s * (1.0 - 2.0 * c)],
+            [1.0, 0.0, 0.0],
+        ]
+    )
+    cond = np.linalg.cond(C)
+    if not np.isfinite(cond) or cond > _MAX_CONTROLLABILITY_COND:
+        raise ValueError(
+            f"Eq 38 is numerically uncontrollable for omega*T = {omega * T:g} "
+            f"(controllability condition number {cond:.3g}); choose omega, T with "
+            f"omega*T in a moderate range"
+        )
+
+
+def placement_gains(omega: float, T: float, poles=(0.3, 0.3, 0.3)) -> np.ndarray:
+    """Return f (3,) [1, s, 1] so that A + B f^T of Eq 38 has characteristic poly prod(z - pole)."""
+    omega = _scalar("omega", omega, positive=True)
+    T = _scalar("T", T, positive=True)
+    _check_controllable(omega, T)
+    a2, a1, a0 = _characteristic_coefficients(poles)
+    c, s = _cosh_sinh(omega, T)
+    # det(zI - A - B f^T) = (z - f2)(z^2 - 2cz + 1) + omega s f1 (z - 1) + (c - 1) f0 (z + 1)
+    #   = z^3 - (2c + f2) z^2 + (1 + 2c f2 + omega s f1 + (c-1) f0) z
+    #     + (-f2 - omega s f1 + (c-1) f0).
+    # Matching with z^3 + a2 z^2 + a1 z + a0 (replaces the printed Eqs 40-42, which are -f):
+    f2 = -a2 - 2.0 * c
+    f0 = (a0 + a1 - 1.0 - a2 - 2.0 * (1.0 - a2) * c + 4.0 * c * c) / (2.0 * (c - 1.0))
+    f1 = (a1 - a0 - 1.0 + a2 + 2.0 * (1.0 + a2) * c + 4.0 * c * c) / (2.0 * omega * s)
+    return np.array([f0, f1, f2])
+
+
+def printed_gains(omega: float, T: float, poles=(0.3, 0.3, 0.3)) -> np.ndarray:
+    """Return the gains (3,) [1, s, 1] as printed in Eqs 40-42 (erratum: they equal -f)."""
+    omega = _scalar("omega", omega, positive=True)
+    T = _scalar("T", T, positive=True)
+    a2, a1, a0 = _characteristic_coefficients(poles)
+    c, s = _cosh_sinh(omega, T)
+    f0 = (1.0 - a0 - a1 + a2 + 2.0 * (1.0 - a2) * c - 4.0 * c * c) / (2.0 * (c - 1.0))  # Eq 40
+    f1 = (1.0 + a0 - a1 - a2 - 2.0 * (1.0 + a2) * c - 4.0 * c * c) / (2.0 * omega * s)  # Eq 41
+    f2 = a2 + 2.0 * c  # Eq 42
+    return np.array([f0, f1, f2])
+
+
+def lipm_state(p0, v0, p_g, omega: float, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return LIPM (p [m], pdot [m/s], pddot [m/s^2]) at times t [s] from p0, v0 on foot p_g."""
+    p0 = _array("p0", p0)
+    v0 = _array("v0", v0)
+    p_g = _array("p_g", p_g)
+    omega = _scalar("omega", omega, positive=True)
+    t = _array("t", t)
+    try:
+        shape = np.broadcast_shapes(p0.shape, v0.shape, p_g.shape)
+    except ValueError as exc:
+        raise ValueError(
+            f"p0 {p0.shape}, v0 {v0.shape}, p_g {p_g.shape} must broadcast together"
+        ) from exc
+    tt = t.reshape(t.shape + (1,) * len(shape))  # result shape: t.shape + shape
+    return _lipm_closed_form(p0, v0, p_g, omega, tt)
+
+
+def _lipm_closed_form(p0, v0, p_g, omega, t):
+    """Return elementwise-broadcast LIPM (p, pdot, pddot) at t from p0, v0 on foot p_g."""
+    ch, sh = np.cosh(omega * t), np.sinh(omega * t)
+    e0 = p0 - p_g
+    # Closed form of pddot = omega^2 (p - p_g) with constant p_g (the continuous Eq 37).
+    e = e0 * ch + (v0 / omega) * sh
+    return p_g + e, e0 * omega * sh + v0 * ch, omega * omega * e
+
+
+# --------------------------------------------------------------------------------------------
+# commanded periodic gait
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PeriodicGait:
+    """Commanded periodic LIPM gait (the p^cmd of Eq 39) walking along world x.
+
+    Sagittal orbit: each step the support foot advances by L = v T and the COM passes it
+    symmetrically, from p_g - L/2 to p_g + L/2, with the same speed at both touchdowns,
+    pdot_cx^cmd = (omega L / 2) coth(omega T / 2); so p_cx^cmd(k) = x0 + k L and
+    p_gx^cmd(k) = x0 + k L + L/2 (average speed L / T = v).
+
+    Lateral orbit (period 2T): the support foot alternates at y_center + sigma_k w/2
+    (sigma = +1 left, -1 right); at each touchdown the COM crosses the center line,
+    p_cy^cmd(k) = y_center, moving toward the new support foot with
+    pdot_cy^cmd(k) = sigma_k (w/2) omega tanh(omega T / 2), and returns to the center line at
+    the next touchdown with the mirrored velocity.
+
+    Both orbits satisfy Eq 37 exactly with p_g = p_g^cmd.  Step k starts at t_k = t0 + k T.
+    Units: omega [1/s], T [s], velocity [m/s], step_width, x0, y_center [m], t0 [s].
+    """
+
+    omega: float
+    T: float
+    velocity: float = 0.0
+    step_width: float = 0.0
+    first_support: str = "right"
+    x0: float = 0.0
+    y_center: float = 0.0
+    t0: float = 0.0
+    _sigma0: int = field(init=False, repr=False)
+
+    def __post_init__(self):
+        for name, kwargs in (
+            ("omega", {"positive": True}),
+            ("T", {"positive": True}),
+            ("velocity", {}),
+            ("step_width", {"nonnegative": True}),
+            ("x0", {}),
+            ("y_center", {}),
+            ("t0", {}),
+        ):
+            object.__setattr__(self, name, _scalar(name, getattr(self, name), **kwargs))
+        _cosh_sinh(self.omega, self.T)
+        if self.first_support not in ("right", "left"):
+            raise ValueError(f"first_support must be 'right' or 'left', got {self.first_support!r}")
+        object.__setattr__(self, "_sigma0", 1 if self.first_support == "left" else -1)
+
+    @property
+    def step_length(self) -> float:
+        """Return the commanded step length L = v T [m] along world x."""
+        return self.velocity * self.T
+
+    def support_sign(self, k) -> np.ndarray:
+        """Return sigma_k (ints shaped like k): +1 if the left foot supports step k, -1 if right."""
+        k = _step_index("k", k)
+        return self._sigma0 * (1 - 2 * (k % 2))
+
+    def sagittal(self, k) -> np.ndarray:
+        """Return [p_cx [m], pdot_cx [m/s], p_gx [m]] (k.shape + (3,)) commanded at t_k, world x."""
+        k = _step_index("k", k)
+        L = self.step_length
+        half = 0.5 * self.omega * self.T
+        v_touch = 0.5 * self.omega * L / np.tanh(half)  # periodic-orbit touchdown speed
+        p_c = self.x0 + k * L
+        return np.stack([p_c, np.full(k.shape, v_touch), p_c + 0.5 * L], axis=-1)
+
+    def lateral(self, k) -> np.ndarray:
+        """Return [p_cy [m], pdot_cy [m/s], p_gy [m]] (k.shape + (3,)) commanded at t_k, world y."""
+        sigma = self.support_sign(k)
+        w2 = 0.5 * self.step_width
+        v_touch = sigma * w2 * self.omega * np.tanh(0.5 * self.omega * self.T)
+        p_c = np.full(sigma.shape, self.y_center)
+        return np.stack([p_c, v_touch, self.y_center + sigma * w2], axis=-1).astype(float)
+
+    def touchdown_time(self, k) -> np.ndarray:
+        """Return t_k = t0 + k T [s], the start of step k."""
+        return self.t0 + _step_index("k", k) * self.T
+
+    def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return commanded world-xy COM (p [m], pdot [m/s], pddot [m/s^2]) at t [s], (..., 2)."""
+        t = _array("t", t)
+        if np.any(t < self.t0):
+            raise ValueError(f"t must be >= t0 = {self.t0}, got {t}")
+        k = np.floor((t - self.t0) / self.T).astype(np.int64)
+        tau = t - self.t0 - k * self.T
+        sx, sy = self.sagittal(k), self.lateral(k)
+        p0 = np.stack([sx[..., 0], sy[..., 0]], axis=-1)
+        v0 = np.stack([sx[..., 1], sy[..., 1]], axis=-1)
+        pg = np.stack([sx[..., 2], sy[..., 2]], axis=-1)
+        return _lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
+
+
+# --------------------------------------------------------------------------------------------
+# foot placement planner
+# --------------------------------------------------------------------------------------------
+
+
+class FootPlacementPlanner:
+    """DIPM landing-point planner (Eq 39) in both horizontal planes of the world frame.
+
+    At the start of step k (touchdown time t_k) ``next_landing`` takes the measured COM
+    position/velocity and the current support foot and returns the landing point of the
+    swing foot, which becomes the support point of step k+1 at t_k + T (Eq 38's one step
+    delay: the swing foot moves during step k toward this point).
+
+    Optional clamp, applied after the feedback, relative to the current support foot p_g:
+    ``max_step_length`` [m] bounds |x_land - p_gx|; ``lateral_width`` = (min, max) [m] bounds
+    the signed lateral distance sigma_{k+1} (y_land - p_gy) from the support foot toward the
+    landing foot's own side (min > 0 keeps the feet from crossing).  ``None`` = no clamp.  A
+    clamp makes the loop nonlinear; the pole placement holds only while it is inactive.
+    """
+
+    def __init__(
+        self,
+        gait: PeriodicGait,
+        poles=(0.3, 0.3, 0.3),
+        lateral_poles=None,
+        max_step_length: float | None = None,
+        lateral_width: tuple[float, float] | None = None,
+    ):
+        if not isinstance(gait, PeriodicGait):
+            raise ValueError(f"gait must be a PeriodicGait, got {type(gait).__name__}")
+        self.gait = gait
+        self.omega = gait.omega  # [1/s]
+        self.T = gait.T  # [s]
+        self.A, self.B = dipm_matrices(self.omega, self.T)
+        gx = placement_gains(self.omega, self.T, poles)
+        gy = placement_gains(self.omega, self.T, poles if lateral_poles is None else lateral_poles)
+        self.gains = np.stack([gx, gy])  # (2, 3): rows sagittal x, lateral y; [1, s, 1]
+        if max_step_length is not None:
+            max_step_length = _scalar("max_step_length", max_step_length, positive=True)
+        self.max_step_length = max_step_length
+        if lateral_width is not None:
+            lw = _array("lateral_width", lateral_width, (2,))
+            if not lw[0] <= lw[1]:
+                raise ValueError(f"lateral_width must be (min, max) with min <= max, got {lw}")
+            lateral_width = (float(lw[0]), float(lw[1]))
+        self.lateral_width = lateral_width
+
+    def command(self, k) -> np.ndarray:
+        """Return the commanded DIPM states (2, 3) at t_k: rows x, y of [p_c, pdot_c, p_g]."""
+        return np.stack([self.gait.sagittal(k), self.gait.lateral(k)])
+
+    def next_landing(self, k, p_c, pdot_c, p_g) -> np.ndarray:
+        """Return the world-xy landing point (2,) [m] that becomes the support point of step k+1."""
+        k = int(_step_index("k", k))
+        p_c = _array("p_c", p_c, (2,))
+        pdot_c = _array("pdot_c", pdot_c, (2,))
+        p_g = _array("p_g", p_g, (2,))
+        x = np.stack([p_c, pdot_c, p_g], axis=-1)  # (2, 3): rows x, y
+        # Eq 39: p_g^ref = f . (x(k) - x^cmd(k)) + p_g^cmd(k+1), in each plane.
+        u = np.sum(self.gains * (x - self.command(k)), axis=-1) + self.command(k + 1)[:, 2]
+        if self.max_step_length is not None:
+            u[0] = p_g[0] + np.clip(u[0] - p_g[0], -self.max_step_length, self.max_step_length)
+        if self.lateral_width is not None:
+            sigma = int(self.gait.support_sign(k + 1))
+            d = np.clip(sigma * (u[1] - p_g[1]), *self.lateral_width)
+            u[1] = p_g[1] + sigma * d
+        return u
+
+
+# --------------------------------------------------------------------------------------------
+# swing-foot trajectory (Eqs 43-44)
+# --------------------------------------------------------------------------------------------
+
+
+def _swing_args(p_start, p_end, height, m):
+    """Validate the swing-trajectory arguments; return arrays (p0, p1, h, m)."""
+    p0 = _array("p_start", p_start, (3,))
+    p1 = _array("p_end", p_end, (3,))
+    h = _scalar("height", height, nonnegative=True)
+    return p0, p1, h, _phase("m", m)
+
+
+def _swing_derivative(p_start, p_end, height, m, order: int) -> np.ndarray:
+    """Return the order-th derivative w.r.t. phase m of the swing position, m.shape + (3,)."""
+    p0, p1, h, m = _swing_args(p_start, p_end, height, m)
+    mm = m[..., None]
+    a, b = np.pi * mm, 2.0 * np.pi * mm
+    # Horizontal blend (Eq 43) and the start/end height blend: s(m) = (1 - cos(pi m)) / 2.
+    # Lift (Eq 44, its left side is the swing height): h (1 - cos(2 pi m)) / 2.
+    if order == 0:
+        s, lift = (1.0 - np.cos(a)) / 2.0, h * (1.0 - np.cos(b)) / 2.0
+    elif order == 1:
+        s, lift = np.pi / 2.0 * np.sin(a), h * np.pi * np.sin(b)
+    else:
+        s, lift = np.pi**2 / 2.0 * np.cos(a), h * 2.0 * np.pi**2 * np.cos(b)
+    out = (p0 if order == 0 else 0.0) + s * (p1 - p0)
+    out[..., 2] += lift[..., 0]
+    return out
+
+
+def swing_position(p_start, p_end, height: float, m) -> np.ndarray:
+    """Return the world swing-foot position [m] (3,) (or (n, 3) for m (n,)) at phase m in [0, 1]."""
+    return _swing_derivative(p_start, p_end, height, m, 0)
+
+
+def swing_velocity(p_start, p_end, height: float, m, duration: float) -> np.ndarray:
+    """Return the world swing-foot velocity [m/s] (3,) at phase m = t / duration, duration [s]."""
+    d = _scalar("duration", duration, positive=True)
+    return _swing_derivative(p_start, p_end, height, m, 1) / d
+
+
+def swing_acceleration(p_start, p_end, height: float, m, duration: float) -> np.ndarray:
+    """Return the world swing-foot acceleration [m/s^2] (3,) at phase m = t / duration [s]."""
+    d = _scalar("duration", duration, positive=True)
+    return _swing_derivative(p_start, p_end, height, m, 2) / (d * d)

@@ -1,0 +1,509 @@
+"""RobotModel: a model file -> MultibodyPlant -> the kinematic tree as numpy arrays.
+
+The model file is the single source of truth: the tree (parents, joint frames and axes,
+masses, COMs, inertias, damping) and the contact points (vertices of collision boxes, bottoms
+of collision spheres; DESIGN "Contact points") are read once from a `MultibodyPlant` parsed
+from it. Conversion between the paper's coordinates and Drake's lives here, in one place:
+
+  paper  x = [p_B (3), A_B (3x3 row-major), theta (N)],  v = [v_B, omega_B, omega]
+  Drake  q = [qw qx qy qz, p_WB, joints],                 v = [w_WB, v_WB, joints]
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Box, SceneGraph, Sphere
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+
+from biped_drake import dynamics
+from biped_drake.dynamics import GRAVITY_W, Kinematics, Tree
+
+_log = logging.getLogger(__name__)
+
+_SUPPORTED_JOINTS = ("revolute", "weld")
+
+
+@dataclass(frozen=True)
+class Foot:
+    """A contact body with a collision box: its sole (bottom face) in the link frame."""
+
+    name: str  # link name
+    link: int  # link index in the tree
+    center_L: np.ndarray  # (3,) [m] sole center p_LSo in the link frame
+    R_LS: np.ndarray  # (3,3) sole frame S: z out of the sole (up), x along the length
+    half_length: float  # d_x [m] (Eq 21)
+    half_width: float  # d_y [m] (Eq 20)
+
+
+def _quat_from_rotation(R: np.ndarray) -> np.ndarray:
+    """Return the unit quaternion [w, x, y, z] of a rotation matrix (Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    d = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
+    k = int(np.argmax(d))
+    if k == 0:
+        w = 0.5 * np.sqrt(1.0 + tr)
+        q = [
+            w,
+            (R[2, 1] - R[1, 2]) / (4 * w),
+            (R[0, 2] - R[2, 0]) / (4 * w),
+            (R[1, 0] - R[0, 1]) / (4 * w),
+        ]
+    elif k == 1:
+        x = 0.5 * np.sqrt(1.0 + 2 * R[0, 0] - tr)
+        q = [
+            (R[2, 1] - R[1, 2]) / (4 * x),
+            x,
+            (R[0, 1] + R[1, 0]) / (4 * x),
+            (R[0, 2] + R[2, 0]) / (4 * x),
+        ]
+    elif k == 2:
+        y = 0.5 * np.sqrt(1.0 + 2 * R[1, 1] - tr)
+        q = [
+            (R[0, 2] - R[2, 0]) / (4 * y),
+            (R[0, 1] + R[1, 0]) / (4 * y),
+            y,
+            (R[1, 2] + R[2, 1]) / (4 * y),
+        ]
+    else:
+        z = 0.5 * np.sqrt(1.0 + 2 * R[2, 2] - tr)
+        q = [
+            (R[1, 0] - R[0, 1]) / (4 * z),
+            (R[0, 2] + R[2, 0]) / (4 * z),
+            (R[1, 2] + R[2, 1]) / (4 * z),
+            z,
+        ]
+    q = np.array(q)
+    if q[0] < 0:
+        q = -q
+    return q / np.linalg.norm(q)
+
+
+def _rotation_from_quat(q: np.ndarray) -> np.ndarray:
+    """Return the rotation matrix of a quaternion [w, x, y, z] (normalized first)."""
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _vector(name: str, value, size: int) -> np.ndarray:
+    """Return value as a finite float vector of the given size, or raise ValueError."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.nonzero(~np.isfinite(arr))[0].tolist()
+        raise ValueError(f"{name} must be finite, got non-finite entries at {bad}")
+    return arr
+
+
+class RobotModel:
+    """A floating tree of revolute joints read from a model file (URDF or SDFormat)."""
+
+    def __init__(self, plant: MultibodyPlant, scene_graph: SceneGraph, source: str):
+        self._source = source
+        self.plant = plant
+        self.plant_context = plant.CreateDefaultContext()
+        self._extract(scene_graph)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_file(cls, path) -> RobotModel:
+        """Parse a model file into a MultibodyPlant and extract its tree; raises on bad models."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"model file not found: {path}")
+        plant = MultibodyPlant(0.0)
+        scene_graph = SceneGraph()
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
+        try:
+            parser = Parser(plant)
+            parser.SetStrictParsing()  # Drake's warnings (e.g. non-physical inertia) are errors
+            parser.AddModels(str(path))
+            plant.Finalize()
+        except RuntimeError as err:  # Drake's parser reports through RuntimeError
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise ValueError(f"cannot load model file {path}: {first}") from err
+        return cls(plant, scene_graph, str(path))
+
+    def _extract(self, scene_graph: SceneGraph) -> None:
+        plant = self.plant
+        src = self._source
+        bases = list(plant.GetFloatingBaseBodies())
+        if len(bases) != 1:
+            raise ValueError(
+                f"{src}: a single floating tree is required, found {len(bases)} floating bodies"
+            )
+        base = plant.get_body(bases[0])
+        children: dict[int, list] = {}
+        self._floating = None
+        for ji in plant.GetJointIndices():
+            joint = plant.get_joint(ji)
+            if joint.parent_body().index() == plant.world_body().index():
+                if joint.child_body().index() == base.index() and joint.num_velocities() == 6:
+                    self._floating = joint
+                    continue
+                raise ValueError(f"{src}: joint {joint.name()!r} attaches a body to the world")
+            if joint.type_name() not in _SUPPORTED_JOINTS:
+                raise ValueError(
+                    f"{src}: unsupported joint type {joint.type_name()!r} of joint "
+                    f"{joint.name()!r} (only revolute and fixed joints)"
+                )
+            children.setdefault(int(joint.parent_body().index()), []).append(joint)
+        if self._floating is None:
+            raise ValueError(f"{src}: no floating base joint found")
+
+        # Links in DFS preorder, children in joint-index order (the paper's Fig. 4 / Table 1
+        # numbering); revolute joints in joint-index order define theta.
+        revolute = [
+            plant.get_joint(ji)
+            for ji in plant.GetJointIndices()
+            if plant.get_joint(ji).type_name() == "revolute"
+        ]
+        self.joint_names = [j.name() for j in revolute]
+        N = len(revolute)
+        theta_of_joint = {int(j.index()): k for k, j in enumerate(revolute)}
+
+        order = []  # (body, joint or None, parent link)
+        stack = [(base, None, -1)]
+        while stack:
+            body, joint, parent = stack.pop()
+            me = len(order)
+            order.append((body, joint, parent))
+            for child_joint in reversed(children.get(int(body.index()), [])):
+                stack.append((child_joint.child_body(), child_joint, me))
+        L = len(order)
+        self.link_names = [b.name() for b, _, _ in order]
+        self._link_of_body = {int(b.index()): i for i, (b, _, _) in enumerate(order)}
+
+        parent = np.array([p for _, _, p in order], dtype=int)
+        q_index = np.full(L, N, dtype=int)
+        col = np.full(L, -1, dtype=int)
+        R_PF = np.tile(np.eye(3), (L, 1, 1))
+        p_PF = np.zeros((L, 3))
+        R_MC = np.tile(np.eye(3), (L, 1, 1))
+        p_MC = np.zeros((L, 3))
+        axis_F = np.tile([0.0, 0.0, 1.0], (L, 1))
+        mass = np.zeros(L)
+        com_L = np.zeros((L, 3))
+        I_Lcm = np.zeros((L, 3, 3))
+        damping = np.zeros(N)
+        self.joint_lower = np.zeros(N)
+        self.joint_upper = np.zeros(N)
+        self.joint_effort = np.zeros(N)
+        self._theta_link = np.zeros(N, dtype=int)
+        for i, (body, joint, _) in enumerate(order):
+            M = body.default_spatial_inertia()
+            m = float(M.get_mass())
+            if not np.isfinite(m) or m <= 0.0:
+                raise ValueError(f"{src}: link {body.name()!r} has non-positive mass {m}")
+            p_Lcm = np.array(M.get_com())
+            I_cm = M.Shift(p_Lcm).CalcRotationalInertia().CopyToFullMatrix3()
+            eig = np.linalg.eigvalsh(I_cm)
+            if not np.all(np.isfinite(eig)) or eig.min() <= 0.0:
+                raise ValueError(
+                    f"{src}: link {body.name()!r} has a non-positive-definite inertia "
+                    f"(principal moments {eig.tolist()})"
+                )
+            mass[i], com_L[i], I_Lcm[i] = m, p_Lcm, I_cm
+            if joint is None:
+                continue
+            X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+            X_CM = joint.frame_on_child().GetFixedPoseInBodyFrame()
+            X_MC = X_CM.inverse()
+            R_PF[i], p_PF[i] = X_PF.rotation().matrix(), X_PF.translation()
+            R_MC[i], p_MC[i] = X_MC.rotation().matrix(), X_MC.translation()
+            if joint.type_name() == "revolute":
+                k = theta_of_joint[int(joint.index())]
+                q_index[i] = k
+                col[i] = 6 + k
+                axis_F[i] = np.asarray(joint.revolute_axis())
+                damping[k] = float(joint.default_damping())
+                self.joint_lower[k] = float(joint.position_lower_limits()[0])
+                self.joint_upper[k] = float(joint.position_upper_limits()[0])
+                self._theta_link[k] = i
+
+        nv = 6 + N
+        mask = np.zeros((L, nv))
+        mask[:, :6] = 1.0
+        for i in range(1, L):
+            a = i
+            while a > 0:
+                if col[a] >= 0:
+                    mask[i, col[a]] = 1.0
+                a = parent[a]
+        depth = np.zeros(L, dtype=int)
+        for i in range(1, L):
+            depth[i] = depth[parent[i]] + 1
+        levels = tuple(np.nonzero(depth == d)[0] for d in range(1, depth.max() + 1 if L > 1 else 1))
+        self.tree = Tree(
+            parent=parent,
+            q_index=q_index,
+            col=col,
+            R_PF=R_PF,
+            p_PF=p_PF,
+            R_MC=R_MC,
+            p_MC=p_MC,
+            axis_F=axis_F,
+            mass=mass,
+            com_L=com_L,
+            I_Lcm=I_Lcm,
+            damping=damping,
+            levels=levels,
+            mask=mask,
+            col_link=self._theta_link.copy(),
+        )
+        self._drake_maps(revolute)
+        self._extract_contacts(scene_graph, order)
+
+    def _drake_maps(self, revolute) -> None:
+        """Index maps between the paper's and MultibodyPlant's q and v."""
+        fj = self._floating
+        self._q_quat = fj.position_start() + np.arange(4)
+        self._q_pos = fj.position_start() + 4 + np.arange(3)
+        self._v_ang = fj.velocity_start() + np.arange(3)
+        self._v_lin = fj.velocity_start() + 3 + np.arange(3)
+        self._q_joint = np.array([j.position_start() for j in revolute], dtype=int)
+        self._v_joint = np.array([j.velocity_start() for j in revolute], dtype=int)
+        # Paper velocity index of each Drake velocity: v_paper[perm] = v_drake.
+        nv = self.num_velocities
+        perm = np.empty(nv, dtype=int)
+        perm[self._v_lin] = np.arange(3)
+        perm[self._v_ang] = 3 + np.arange(3)
+        perm[self._v_joint] = 6 + np.arange(self.num_joints)
+        self.drake_to_paper_velocity = perm
+        if self.plant.num_velocities() != nv:
+            raise ValueError(f"{self._source}: unexpected number of velocities")
+        for k, j in enumerate(revolute):
+            act = [
+                self.plant.get_joint_actuator(a)
+                for a in self.plant.GetJointActuatorIndices()
+                if self.plant.get_joint_actuator(a).joint().index() == j.index()
+            ]
+            self.joint_effort[k] = act[0].effort_limit() if act else np.inf
+
+    def _extract_contacts(self, scene_graph: SceneGraph, order) -> None:
+        """Contact points: collision-box vertices and collision-sphere centers (with radius)."""
+        inspector = scene_graph.model_inspector()
+        links, points, radii, feet = [], [], [], []
+        # Zero-configuration link orientations, to find which box face is the sole.
+        x0 = self.neutral_configuration()
+        R_WL0 = dynamics.kinematics(self.tree, x0).R_WL
+        for i, (body, _, _) in enumerate(order):
+            for gid in self.plant.GetCollisionGeometriesForBody(body):
+                shape = inspector.GetShape(gid)
+                X_LG = inspector.GetPoseInFrame(gid)
+                R_LG, p_LG = X_LG.rotation().matrix(), np.asarray(X_LG.translation())
+                if isinstance(shape, Box):
+                    half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+                    signs = np.array(
+                        [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+                    )
+                    verts = p_LG + (signs * half) @ R_LG.T
+                    links += [i] * 8
+                    points += list(verts)
+                    radii += [0.0] * 8
+                    feet.append(self._sole(body.name(), i, R_WL0[i], R_LG, p_LG, half))
+                elif isinstance(shape, Sphere):
+                    links.append(i)
+                    points.append(p_LG)
+                    radii.append(shape.radius())
+                else:
+                    _log.warning(
+                        "%s: collision shape %s of %s is not a box or sphere; ignored for contact",
+                        self._source,
+                        type(shape).__name__,
+                        body.name(),
+                    )
+        self.contact_links = np.array(links, dtype=int)
+        self.contact_p_L = np.array(points, dtype=float).reshape(-1, 3)
+        self.contact_radius = np.array(radii, dtype=float)
+        self.feet = feet
+
+    @staticmethod
+    def _sole(name, link, R_WL, R_LG, p_LG, half) -> Foot:
+        """The box face whose outward normal points most downward at the zero pose."""
+        axes_W = R_WL @ R_LG  # box axes in W
+        k = int(np.argmax(np.abs(axes_W[2])))
+        sign = -np.sign(axes_W[2, k])  # outward normal of the bottom face along box axis k
+        down_L = sign * R_LG[:, k]
+        center_L = p_LG + half[k] * down_L
+        z_L = -down_L
+        others = [a for a in range(3) if a != k]
+        kx = max(others, key=lambda a: abs(axes_W[0, a]))
+        ky = [a for a in others if a != kx][0]
+        x_L = R_LG[:, kx] * (np.sign(axes_W[0, kx]) or 1.0)
+        y_L = np.cross(z_L, x_L)
+        return Foot(
+            name=name,
+            link=link,
+            center_L=center_L,
+            R_LS=np.column_stack([x_L, y_L, z_L]),
+            half_length=float(half[kx]),
+            half_width=float(half[ky]),
+        )
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def num_joints(self) -> int:
+        """Number N of revolute joints."""
+        return self.tree.num_joints
+
+    @property
+    def num_velocities(self) -> int:
+        """Size 6 + N of the paper velocity v."""
+        return self.tree.num_velocities
+
+    @property
+    def num_positions(self) -> int:
+        """Size 12 + N of the paper configuration x."""
+        return 12 + self.tree.num_joints
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass [kg]."""
+        return float(self.tree.mass.sum())
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Viscous joint damping D (N,) [N m s/rad] (Eq 62)."""
+        return self.tree.damping
+
+    def link_index(self, name: str) -> int:
+        """Return the tree index of the link called name."""
+        try:
+            return self.link_names.index(name)
+        except ValueError:
+            raise ValueError(f"no link named {name!r}; links: {self.link_names}") from None
+
+    def joint_index(self, name: str) -> int:
+        """Return the index in theta of the joint called name."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise ValueError(f"no joint named {name!r}; joints: {self.joint_names}") from None
+
+    # ------------------------------------------------------------------ state helpers
+    def neutral_configuration(self, p_B=(0.0, 0.0, 0.0), theta=None) -> np.ndarray:
+        """Return x with A_B = I, base origin p_B [m] and joint angles theta (default 0)."""
+        th = np.zeros(self.num_joints) if theta is None else np.asarray(theta, float)
+        return np.concatenate([np.asarray(p_B, float), np.eye(3).ravel(), th])
+
+    def check_x(self, x) -> np.ndarray:
+        """Return x validated: shape (12+N,), finite, A_B a rotation (to 1e-6)."""
+        x = _vector("x", x, self.num_positions)
+        A = x[3:12].reshape(3, 3)
+        err = np.abs(A.T @ A - np.eye(3)).max()
+        if err > 1e-6 or np.linalg.det(A) < 0:
+            raise ValueError(f"x: A_B is not a rotation matrix (|A^T A - I| = {err:.2e})")
+        return x
+
+    def check_v(self, v, name: str = "v") -> np.ndarray:
+        """Return v validated: shape (6+N,), finite."""
+        return _vector(name, v, self.num_velocities)
+
+    # ------------------------------------------------------------------ dynamics
+    def kinematics(self, x) -> Kinematics:
+        """Return link poses and spatial quantities at x (no validation: hot path)."""
+        return dynamics.kinematics(self.tree, np.asarray(x, dtype=float))
+
+    def mass_matrix(self, x, kin: Kinematics | None = None) -> np.ndarray:
+        """Return H(x) (6+N, 6+N), Newton-Euler with vdot = e_j (paper) [SI]."""
+        if kin is None:
+            kin = self.kinematics(self.check_x(x))
+        return dynamics.mass_matrix(kin)
+
+    def bias(self, x, v, kin: Kinematics | None = None, gravity=None) -> np.ndarray:
+        """Return b = C(x, v) v + g(x) (6+N,) [N, N m]; gravity [m/s^2] default (0, 0, -9.81)."""
+        if kin is None:
+            kin = self.kinematics(self.check_x(x))
+            v = self.check_v(v)
+        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
+        return dynamics.rnea(kin, np.asarray(v, float), None, g)
+
+    def gravity(self, x, gravity=None) -> np.ndarray:
+        """Return the generalized gravity force g(x) (6+N,) [N, N m] (as in H vdot + C v + g)."""
+        kin = self.kinematics(self.check_x(x))
+        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
+        return dynamics.rnea(kin, np.zeros(self.num_velocities), None, g)
+
+    def inverse_dynamics(self, x, v, vdot, gravity=None) -> np.ndarray:
+        """Return u = H vdot + C v + g + D omega (6+N,): [f_B, n_B about Bo (W), tau]."""
+        kin = self.kinematics(self.check_x(x))
+        v = self.check_v(v)
+        vdot = self.check_v(vdot, "vdot")
+        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
+        u = dynamics.rnea(kin, v, vdot, g)
+        u[6:] += self.tree.damping * v[6:]  # Eq 62: viscous joint damping
+        return u
+
+    def point_jacobians(self, kin: Kinematics, links, p_W) -> np.ndarray:
+        """Return J (m, 3, 6+N) with v_p = J v, world points p_W (m,3) fixed on links (m,)."""
+        return dynamics.point_jacobians(kin, np.asarray(links, int), np.asarray(p_W, float))
+
+    def contact_points_W(self, kin: Kinematics) -> np.ndarray:
+        """Return the candidate contact points (box vertices, sphere centers) in W (m,3) [m]."""
+        R = kin.R_WL[self.contact_links]
+        return kin.p_WL[self.contact_links] + np.einsum("mij,mj->mi", R, self.contact_p_L)
+
+    def com(self, x, kin: Kinematics | None = None) -> np.ndarray:
+        """Return p_WCm (3,) [m], the center of mass in W."""
+        if kin is None:
+            kin = self.kinematics(self.check_x(x))
+        return dynamics.center_of_mass(self.tree, kin)
+
+    def com_jacobian(self, x, kin: Kinematics | None = None) -> np.ndarray:
+        """Return J_com (3, 6+N): the COM velocity in W is J_com v."""
+        if kin is None:
+            kin = self.kinematics(self.check_x(x))
+        return dynamics.com_jacobian(self.tree, kin)
+
+    def foot_pose(self, kin: Kinematics, foot: Foot) -> tuple[np.ndarray, np.ndarray]:
+        """Return (R_WS (3,3), p_WSo (3,)): the sole frame of a foot in W [m]."""
+        R_WL = kin.R_WL[foot.link]
+        return R_WL @ foot.R_LS, kin.p_WL[foot.link] + R_WL @ foot.center_L
+
+    # ------------------------------------------------------------------ Drake conversion
+    def to_drake(self, x, v=None):
+        """Return (q, v) of the MultibodyPlant for paper (x, v); v may be None."""
+        x = np.asarray(x, dtype=float)
+        q = np.empty(self.plant.num_positions())
+        q[self._q_quat] = _quat_from_rotation(x[3:12].reshape(3, 3))
+        q[self._q_pos] = x[0:3]
+        q[self._q_joint] = x[12:]
+        if v is None:
+            return q, None
+        v = np.asarray(v, dtype=float)
+        return q, v[self.drake_to_paper_velocity]
+
+    def from_drake(self, q, v=None):
+        """Return paper (x, v) for MultibodyPlant (q, v); v may be None."""
+        q = np.asarray(q, dtype=float)
+        x = np.concatenate(
+            [q[self._q_pos], _rotation_from_quat(q[self._q_quat]).ravel(), q[self._q_joint]]
+        )
+        if v is None:
+            return x, None
+        v = np.asarray(v, dtype=float)
+        v_paper = np.empty(self.num_velocities)
+        v_paper[self.drake_to_paper_velocity] = v
+        return x, v_paper
+
+    def velocity_permutation(self) -> np.ndarray:
+        """Return perm with v_drake = v_paper[perm], so H_drake = H_paper[perm][:, perm]."""
+        return self.drake_to_paper_velocity
+
+    def __repr__(self) -> str:
+        return (
+            f"RobotModel({self._source!r}, N={self.num_joints}, links={self.tree.num_links}, "
+            f"mass={self.total_mass:.6g} kg, contact points={len(self.contact_links)})"
+        )
