@@ -8,13 +8,17 @@ __all__ = ["model_path", "models_dir"]
 def models_dir() -> Path:
     """Return the folder holding the model files (checkout or installed wheel)."""
     here = Path(__file__).resolve().parent
-    checkout = here.parent / "models"
-    if (checkout / "package.xml").is_file():
-        return checkout
+    # Installed wheel first: site-packages/biped_drake/models (pyproject maps models/ there).
+    # Checking site-packages/models first could pick up another distribution's folder.
     installed = here / "models"
     if (installed / "package.xml").is_file():
         return installed
-    raise FileNotFoundError(f"biped_drake models folder not found near {here}")
+    checkout = here.parent / "models"  # a checkout, plain or editable install
+    if (checkout / "package.xml").is_file():
+        return checkout
+    raise FileNotFoundError(
+        f"biped_drake models folder (with package.xml) not found in {installed} or {checkout}"
+    )
 
 
 def model_path(name: str = "biped20.urdf") -> Path:
