@@ -336,13 +336,16 @@ class PeriodicGait:
         return self.t0 + _step_index("k", k) * self.T
 
     def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return commanded world-xy COM (p [m], pdot [m/s], pddot [m/s^2]) at t [s], (..., 2)."""
+        """Return commanded world-xy COM (p [m], pdot [m/s], pddot [m/s^2]) at t >= t0 - T, (..., 2)."""
         t = _array("t", t)
-        if np.any(t < self.t0):
-            raise ValueError(f"t must be >= t0 = {self.t0}, got {t}")
+        if np.any(t < self.t0 - self.T):
+            raise ValueError(f"t must be >= t0 - T = {self.t0 - self.T}, got {t}")
         k = np.floor((t - self.t0) / self.T).astype(np.int64)
         tau = t - self.t0 - k * self.T
-        sx, sy = self.sagittal(k), self.lateral(k)
+        # Step -1 (the orbit extended one step back, for joining it before walking): the
+        # lateral orbit has period 2 steps, the sagittal one advances L per step.
+        sx, sy = self.sagittal(k + 2), self.lateral(k + 2)
+        sx = sx - np.array([2.0 * self.step_length, 0.0, 2.0 * self.step_length])
         p0 = np.stack([sx[..., 0], sy[..., 0]], axis=-1)
         v0 = np.stack([sx[..., 1], sy[..., 1]], axis=-1)
         pg = np.stack([sx[..., 2], sy[..., 2]], axis=-1)

@@ -331,14 +331,25 @@ def test_gait_bad_input(kw, name):
 
 
 def test_gait_bad_step_and_time():
-    """Step indices must be non-negative integers; reference times must be finite, >= t0."""
+    """Step indices must be non-negative integers; reference times must be finite, >= t0 - T."""
     gait = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0)
     for k in (-1, 1.5, "a", np.nan, True):
         with pytest.raises(ValueError, match="k"):
             gait.sagittal(k)
-    for t in (0.5, np.nan):
+    for t in (1.0 - T - 1e-9, np.nan):
         with pytest.raises(ValueError, match="t"):
             gait.reference(t)
+
+
+def test_gait_reference_extends_one_step_back():
+    """Before t0 the reference is the orbit of step -1: Eq 37 carries it to the step-0 command."""
+    gait = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0)
+    p, v, _ = gait.reference(1.0 - T)
+    A, B = dipm_step_matrices(OMEGA, T)
+    for axis, cmd in ((0, gait.sagittal(0)), (1, gait.lateral(0))):
+        p_g = cmd[2] - gait.step_length if axis == 0 else gait.lateral(1)[2]
+        nxt = A @ np.array([p[axis], v[axis]]) + B * p_g
+        assert np.allclose(nxt, cmd[:2], atol=1e-12)
 
 
 # ------------------------------------------------------------------------- lipm_state
