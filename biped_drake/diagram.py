@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from biped_drake import dynamics, model_path, pendulum
@@ -73,7 +73,9 @@ def standing_pose(
     targets = {RIGHT: np.asarray(p_right, float), LEFT: np.asarray(p_left, float)}
     for _ in range(iters):
         for side, leg in legs.items():
-            x, _, err = solve_leg_ik(robot, x, leg, np.eye(3), targets[side], tol=1e-12, max_iter=100)
+            x, _, err = solve_leg_ik(
+                robot, x, leg, np.eye(3), targets[side], tol=1e-12, max_iter=100
+            )
             if err > 1e-9:
                 raise ValueError(f"standing pose: leg IK did not converge (error {err:.2e})")
         com = robot.com(x)
@@ -134,8 +136,10 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
 
     gait = make_gait(0.0)
     probe = WalkingReference(gait, schedule, np.zeros(3), z_c)
-    rear = min(p_R[0], p_L[0])
-    x_start = max(probe.x1[0] - 0.2 * probe.v1[0] * probe.t_join, rear - 0.03)
+    rear, front = min(p_R[0], p_L[0]), max(p_R[0], p_L[0])
+    # Start a little behind the joining point (less counter-movement), within reach of both
+    # feet: at most 0.03 m behind the rear foot and 0.16 m behind the front one.
+    x_start = max(probe.x1[0] - 0.2 * probe.v1[0] * probe.t_join, rear - 0.03, front - 0.16)
     x0 = standing_pose(robot, legs, p_R, p_L, com_xy=(x_start, 0.0))
     kin = robot.kinematics(x0)
     com0 = dynamics.center_of_mass(robot.tree, kin)
@@ -216,7 +220,13 @@ def build_walking_diagram(
     gains = PostureGains(p.kp_com, p.kd_com, p.kp_att, p.kd_att)
     posture = builder.AddSystem(
         PostureController(
-            robot, setup.legs, setup.schedule, setup.reference, qp, gains, setup.inertia,
+            robot,
+            setup.legs,
+            setup.schedule,
+            setup.reference,
+            qp,
+            gains,
+            setup.inertia,
             control_ticks=config.control_ticks,
         )  # fmt: skip
     )
@@ -224,7 +234,11 @@ def build_walking_diagram(
     theta_rest = setup.x0[12:].copy()
     legs = builder.AddSystem(
         LegController(
-            robot, setup.legs, setup.schedule, theta_rest, config.gait.swing_height,
+            robot,
+            setup.legs,
+            setup.schedule,
+            theta_rest,
+            config.gait.swing_height,
             control_ticks=config.control_ticks,
         )  # fmt: skip
     )
@@ -235,9 +249,7 @@ def build_walking_diagram(
     builder.Connect(planner.GetOutputPort("plan"), posture.GetInputPort("plan"))
     builder.Connect(state, legs.GetInputPort("state"))
     builder.Connect(planner.GetOutputPort("plan"), legs.GetInputPort("plan"))
-    builder.Connect(
-        posture.GetOutputPort("foot_wrench_ref"), legs.GetInputPort("foot_wrench_ref")
-    )
+    builder.Connect(posture.GetOutputPort("foot_wrench_ref"), legs.GetInputPort("foot_wrench_ref"))
     builder.Connect(legs.GetOutputPort("joint_torque"), plant.get_input_port())
     period = config.time_step * config.control_ticks
     loggers = {
@@ -273,13 +285,6 @@ def run_walk(config: WalkConfig, out_dir=None, progress=None, wd: WalkingDiagram
     wd.plant.set_state(plant_context, setup.x0, np.zeros(robot.num_velocities))
     nx = robot.num_positions
 
-    def monitor(root_context):
-        s = wd.plant.GetOutputPort("state").Eval(wd.plant.GetMyContextFromRoot(root_context))
-        if fell(robot, s[:nx], setup.z_c):
-            return EventStatus.ReachedTermination(wd.diagram, "the robot fell")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
     simulator.Initialize()
     t_end = config.duration
     chunk = 0.1
@@ -287,11 +292,12 @@ def run_walk(config: WalkConfig, out_dir=None, progress=None, wd: WalkingDiagram
     t = 0.0
     while t < t_end - 1e-12:
         t = min(t + chunk, t_end)
-        status = simulator.AdvanceTo(t)
+        simulator.AdvanceTo(t)
         if progress is not None:
             progress(context.get_time(), time.perf_counter() - start)
-        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
-            _log.warning("stopped at t = %.3f s: %s", context.get_time(), status.message())
+        s = wd.plant.GetOutputPort("state").Eval(plant_context)
+        if fell(robot, s[:nx], setup.z_c):
+            _log.warning("stopped at t = %.3f s: the robot fell", context.get_time())
             break
     wall = time.perf_counter() - start
     log = collect_log(wd, context)
@@ -324,15 +330,17 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     wR, wL = Wf[:, 6 * iR : 6 * iR + 6], Wf[:, 6 * iL : 6 * iL + 6]
     # ZMP on the ground plane z = 0 from the wrenches the plant applied (Fig. 8).
     f = wR[:, :3] + wL[:, :3]
-    n_O = (
-        np.cross(feet[RIGHT], wR[:, :3]) + wR[:, 3:] + np.cross(feet[LEFT], wL[:, :3]) + wL[:, 3:]
-    )
+    n_O = np.cross(feet[RIGHT], wR[:, :3]) + wR[:, 3:] + np.cross(feet[LEFT], wL[:, :3]) + wL[:, 3:]
     with np.errstate(divide="ignore", invalid="ignore"):
         zmp = np.stack([-n_O[:, 1] / f[:, 2], n_O[:, 0] / f[:, 2], np.zeros(T)], axis=1)
     zmp[f[:, 2] < 1.0] = np.nan
-    support = np.array([setup.schedule.phase(setup.schedule.tick(ti)).support for ti in t])
-    loaded_R, loaded_L = wR[:, 2] > 1.0, wL[:, 2] > 1.0
-    support = np.where(~loaded_R & ~loaded_L, NONE, support)
+    # Support from the contact the plant applied: a foot supports when it carries more than
+    # 2 % of the weight (lighter touches, e.g. a toe leaving the ground, are not steps).
+    threshold = 0.02 * robot.total_mass * 9.81
+    loaded_R, loaded_L = wR[:, 2] > threshold, wL[:, 2] > threshold
+    support = np.select(
+        [loaded_R & loaded_L, loaded_R, loaded_L], [DOUBLE, RIGHT, LEFT], default=NONE
+    )
     return {
         "t": t,
         "x": X,

@@ -142,8 +142,9 @@ def point_bias_acceleration(V: np.ndarray, A0: np.ndarray, p_W: np.ndarray) -> n
     """Return Jdot v (6,) = [angular acc; classical acc of the body point at p_W] for vdot = 0."""
     w, v_o = V[:3], V[3:]
     alpha, a_o = A0[:3], A0[3:]
-    v_p = v_o + np.cross(w, p_W)
-    return np.concatenate([alpha, a_o + np.cross(alpha, p_W) + np.cross(w, v_p)])
+    cross = dynamics.cross
+    v_p = v_o + cross(w, p_W)
+    return np.concatenate([alpha, a_o + cross(alpha, p_W) + cross(w, v_p)])
 
 
 class WholeBodyForceControl:
@@ -172,8 +173,8 @@ class WholeBodyForceControl:
         """
         robot = self.robot
         kin = robot.kinematics(x)
-        H = dynamics.mass_matrix(kin)
-        b = dynamics.rnea(kin, v, None, self.gravity)
+        H = robot.mass_matrix(x, kin)
+        b = robot.bias(x, v, kin, self.gravity)
         V, A0 = spatial_velocities_and_bias(kin, v)
         nv = self.nv
         rows, rhs = [H[:6]], [None]

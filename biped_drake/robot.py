@@ -113,6 +113,7 @@ class RobotModel:
         self._source = source
         self.plant = plant
         self.plant_context = plant.CreateDefaultContext()
+        self._memo = {"x": None, "kin": None, "H": None, "b_v": None, "b_g": None, "b": None}
         self._extract(scene_graph)
 
     # ------------------------------------------------------------------ construction
@@ -413,14 +414,33 @@ class RobotModel:
 
     # ------------------------------------------------------------------ dynamics
     def kinematics(self, x) -> Kinematics:
-        """Return link poses and spatial quantities at x (no validation: hot path)."""
-        return dynamics.kinematics(self.tree, np.asarray(x, dtype=float))
+        """Return link poses and spatial quantities at x (no validation: hot path).
+
+        The last result is memoized: the plant and the controller evaluate the same state
+        each tick, so the second call is a lookup. Returned arrays are read-only.
+        """
+        x = np.asarray(x, dtype=float)
+        memo = self._memo
+        if memo["x"] is not None and np.array_equal(x, memo["x"]):
+            return memo["kin"]
+        kin = dynamics.kinematics(self.tree, x)
+        for arr in (kin.R_WL, kin.p_WL, kin.S, kin.p_WCm, kin.I_Wo):
+            arr.setflags(write=False)
+        memo.update(x=x.copy(), kin=kin, H=None, b_v=None, b_g=None, b=None)
+        return kin
 
     def mass_matrix(self, x, kin: Kinematics | None = None) -> np.ndarray:
         """Return H(x) (6+N, 6+N), Newton-Euler with vdot = e_j (paper) [SI]."""
         if kin is None:
             kin = self.kinematics(self.check_x(x))
-        return dynamics.mass_matrix(kin)
+        memo = self._memo
+        if memo["kin"] is kin and memo["H"] is not None:
+            return memo["H"]
+        H = dynamics.mass_matrix(kin)
+        H.setflags(write=False)
+        if memo["kin"] is kin:
+            memo["H"] = H
+        return H
 
     def bias(self, x, v, kin: Kinematics | None = None, gravity=None) -> np.ndarray:
         """Return b = C(x, v) v + g(x) (6+N,) [N, N m]; gravity [m/s^2] default (0, 0, -9.81)."""
@@ -428,7 +448,20 @@ class RobotModel:
             kin = self.kinematics(self.check_x(x))
             v = self.check_v(v)
         g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
-        return dynamics.rnea(kin, np.asarray(v, float), None, g)
+        v = np.asarray(v, float)
+        memo = self._memo
+        if (
+            memo["kin"] is kin
+            and memo["b"] is not None
+            and np.array_equal(v, memo["b_v"])
+            and np.array_equal(g, memo["b_g"])
+        ):
+            return memo["b"]
+        b = dynamics.rnea(kin, v, None, g)
+        b.setflags(write=False)
+        if memo["kin"] is kin:
+            memo.update(b_v=v.copy(), b_g=g.copy(), b=b)
+        return b
 
     def gravity(self, x, gravity=None) -> np.ndarray:
         """Return the generalized gravity force g(x) (6+N,) [N, N m] (as in H vdot + C v + g)."""

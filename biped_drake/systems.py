@@ -85,9 +85,9 @@ class WalkingReference:
     def posture_target(self, t: float, plan: np.ndarray):
         """Return the posture controller's COM target (p, v, a) (3,) each at t [s].
 
-        Before walking: the commanded initial movement and orbit. Walking: the LIPM about the stance foot from the
-        COM state measured at the step's touchdown (the COM "behaves like an inverted
-        pendulum with the posture controller"; the DIPM planner steers it to p^cmd).
+        Before walking: the commanded initial movement and orbit. Walking: the LIPM about the
+        stance foot from the COM state at the step's touchdown (the COM "behaves like an
+        inverted pendulum with the posture controller"; the DIPM planner steers it to p^cmd).
         """
         k = int(plan[PLAN_STEP])
         if k < 0 or t < self.t0:
@@ -117,7 +117,9 @@ class FootstepPlanner(LeafSystem):
         self.robot, self.legs, self.schedule, self.planner = robot, legs, schedule, planner
         self.rs = RobotState(robot)
         self.ground_height = float(ground_height)
-        self.state_port = self.DeclareVectorInputPort("state", robot.num_positions + robot.num_velocities)
+        self.state_port = self.DeclareVectorInputPort(
+            "state", robot.num_positions + robot.num_velocities
+        )
         self._plan = self.DeclareDiscreteState(BasicVector(np.asarray(initial_plan, float)))
         self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._update)
         self.DeclareStateOutputPort("plan", self._plan)
@@ -133,7 +135,14 @@ class FootstepPlanner(LeafSystem):
         kin = self.robot.kinematics(x)
         p_c = dynamics.center_of_mass(self.robot.tree, kin)
         v_c = dynamics.com_jacobian(self.robot.tree, kin) @ v
-        p_c = p_c + h * v_c  # predict the touchdown tick
+        # Predict the touchdown tick with the pendulum of the ending step (its pivot is the
+        # previous stance foot; before step 0, the foot the initial movement swings over).
+        old = context.get_discrete_state(0).get_value()
+        pivot = old[PLAN_P_STANCE] if ph.step > 0 else old[PLAN_P_SWING0]
+        a_c = np.zeros(3)
+        a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot[:2])
+        p_c = p_c + h * v_c + 0.5 * h * h * a_c
+        v_c = v_c + h * a_c
         stance = ph.stance
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
         p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
@@ -164,13 +173,21 @@ class PostureController(LeafSystem):
         gravity=(0.0, 0.0, -9.81),
     ):
         super().__init__()
-        self.robot, self.legs, self.schedule, self.ref, self.qp = robot, legs, schedule, reference, qp
+        self.robot, self.legs, self.schedule, self.ref, self.qp = (
+            robot,
+            legs,
+            schedule,
+            reference,
+            qp,
+        )
         self.gains, self.inertia = gains, np.asarray(inertia, float)
         self.gravity = np.asarray(gravity, float)
         self.mass = robot.total_mass
         self.rs = RobotState(robot)
         self.control_ticks = int(control_ticks)
-        self.state_port = self.DeclareVectorInputPort("state", robot.num_positions + robot.num_velocities)
+        self.state_port = self.DeclareVectorInputPort(
+            "state", robot.num_positions + robot.num_velocities
+        )
         self.plan_port = self.DeclareVectorInputPort("plan", PLAN_SIZE)
         w0 = np.zeros(12)
         w0[2] = w0[8] = 0.5 * self.mass * -self.gravity[2]
@@ -218,8 +235,8 @@ class LegController(LeafSystem):
         schedule: GaitSchedule,
         theta_rest: np.ndarray,
         swing_height: float,
-        kp_joint: float = 900.0,
-        kd_joint: float = 60.0,
+        kp_joint: float = 2500.0,
+        kd_joint: float = 100.0,
         control_ticks: int = 1,
         gravity=(0.0, 0.0, -9.81),
     ):
@@ -232,11 +249,18 @@ class LegController(LeafSystem):
         self.control_ticks = int(control_ticks)
         self.wbc = WholeBodyForceControl(robot, legs, gravity)
         self.effort = np.where(np.isfinite(robot.joint_effort), robot.joint_effort, np.inf)
-        self.state_port = self.DeclareVectorInputPort("state", robot.num_positions + robot.num_velocities)
+        self.state_port = self.DeclareVectorInputPort(
+            "state", robot.num_positions + robot.num_velocities
+        )
         self.plan_port = self.DeclareVectorInputPort("plan", PLAN_SIZE)
         self.wrench_port = self.DeclareVectorInputPort("foot_wrench_ref", 12)
         theta_rest = np.asarray(theta_rest, float)
-        self._ref = self.DeclareDiscreteState(BasicVector(np.r_[theta_rest, np.zeros(self.N)]))
+        # Joint references [theta_ref, thetadot_ref, thetaddot_ref, t_ref] of the servo joints,
+        # consistent with the measured state at t_ref; the torque output extrapolates them to
+        # its own time (second-order hold), so the base motion during the hold is compensated.
+        self._ref = self.DeclareDiscreteState(
+            BasicVector(np.r_[theta_rest, np.zeros(2 * self.N), 0.0])
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(
             schedule.time_step * self.control_ticks, 0.0, self._update
         )
@@ -255,6 +279,9 @@ class LegController(LeafSystem):
         ph = self.schedule.phase(n + 1)
         ref = discrete_state.get_mutable_vector(0)
         if ph.swing_phase < 0:
+            old = ref.get_value()
+            if np.any(old[self.N : 3 * self.N] != 0.0):
+                ref.SetFromVector(np.r_[old[: self.N], np.zeros(2 * self.N), 0.0])
             return
         x, v = self.rs.split(self.state_port.Eval(context))
         plan = self.plan_port.Eval(context)
@@ -266,7 +293,9 @@ class LegController(LeafSystem):
         theta_ref = ref.get_value()[: self.N].copy()
         x_guess = x.copy()
         x_guess[12 + swing.joints] = theta_ref[swing.joints]
-        x_ik, _, err = solve_leg_ik(self.robot, x_guess, swing, np.eye(3), p_ref, tol=1e-9, max_iter=8)
+        x_ik, _, err = solve_leg_ik(
+            self.robot, x_guess, swing, np.eye(3), p_ref, tol=1e-9, max_iter=8
+        )
         self.max_ik_error = max(self.max_ik_error, err)
         theta_ref[swing.joints] = x_ik[12 + swing.joints]
         kin = self.robot.kinematics(x_ik)
@@ -274,7 +303,16 @@ class LegController(LeafSystem):
         V_ref = np.r_[0.0, 0.0, 0.0, v_ref]
         thetadot_ref = np.zeros(self.N)
         thetadot_ref[swing.joints] = np.linalg.solve(J[:, swing.cols], V_ref - J[:, :6] @ v[:6])
-        ref.SetFromVector(np.r_[theta_ref, thetadot_ref])
+        # Feedforward acceleration: backward difference of the velocity reference (zero on
+        # the first swing tick).
+        old = ref.get_value()
+        period = self.schedule.time_step * self.control_ticks
+        thetaddot_ref = np.zeros(self.N)
+        if m > 0.0:
+            thetaddot_ref[swing.joints] = (
+                thetadot_ref[swing.joints] - old[self.N : 2 * self.N][swing.joints]
+            ) / period
+        ref.SetFromVector(np.r_[theta_ref, thetadot_ref, thetaddot_ref, context.get_time()])
 
     def _calc_torque(self, context, output):
         n = self.schedule.tick(context.get_time())
@@ -283,7 +321,12 @@ class LegController(LeafSystem):
         W = self.wrench_port.Eval(context)
         ref = context.get_discrete_state(0).get_value()
         theta, thetadot = x[12:], v[6:]
-        qdd = self.kp * (ref[: self.N] - theta) + self.kd * (ref[self.N :] - thetadot)
+        N = self.N
+        dt = context.get_time() - ref[3 * N]
+        acc = ref[2 * N : 3 * N]
+        vel = ref[N : 2 * N] + acc * dt
+        pos = ref[:N] + (ref[N : 2 * N] + 0.5 * acc * dt) * dt
+        qdd = acc + self.kp * (pos - theta) + self.kd * (vel - thetadot)
         if ph.support == DOUBLE:
             support = {RIGHT: W[:6], LEFT: W[6:]}
         else:

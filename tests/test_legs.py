@@ -137,7 +137,9 @@ def test_force_control_realizes_wrenches(robot, legs):
     assert np.allclose(H @ vdot + b, u + uE, atol=1e-9 * np.abs(b).max())
     V, A0 = spatial_velocities_and_bias(kin, v)
     acc = J @ vdot + point_bias_acceleration(
-        V[legs[RIGHT].foot.link], A0[legs[RIGHT].foot.link], robot.foot_pose(kin, legs[RIGHT].foot)[1]
+        V[legs[RIGHT].foot.link],
+        A0[legs[RIGHT].foot.link],
+        robot.foot_pose(kin, legs[RIGHT].foot)[1],
     )
     assert np.abs(acc).max() < 1e-9
     servo = np.setdiff1d(np.arange(20), legs[RIGHT].joints)
@@ -166,7 +168,9 @@ def test_schedule_phases():
 def test_quintic_boundary_conditions():
     """The quintic meets both end states exactly and its derivatives match (FD)."""
     p, v, a = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, np.array([0.0, 1.5]))
-    assert np.allclose(p, [1.0, 2.0]) and np.allclose(v, [0.5, -0.3]) and np.allclose(a, [-0.2, 0.7])
+    assert (
+        np.allclose(p, [1.0, 2.0]) and np.allclose(v, [0.5, -0.3]) and np.allclose(a, [-0.2, 0.7])
+    )
     t, h = 0.6, 1e-6
     pp, vp, _ = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, t + h)
     pm, vm, _ = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, t - h)

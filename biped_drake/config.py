@@ -1,0 +1,365 @@
+"""Typed, validated configuration of the walking run (paper: SIMULATION RESULTS), YAML-backed.
+
+The defaults are the paper's values: walking velocity 0.25 m/s, walking period 0.5 s/step,
+double support period 0.05 s, characteristic polynomial (z - 0.3)^3 of the DIPM foot placement.
+
+A YAML file holds any subset of the fields, nested as the dataclasses are, e.g.::
+
+    duration: 20.0
+    gait:
+      velocity: 0.3
+      poles: [0.3, 0.3, 0.3]
+    contact:
+      friction: 0.6
+
+Load it with ``load_config(path)`` (unknown keys and bad values raise ``ConfigError``, a
+``ValueError`` whose message starts with the dotted field name, e.g. ``gait.velocity: ...``)
+and write one back with ``dump_config(config)`` (``pydrake.common.yaml.yaml_dump_typed``).
+Units: SI, stated per field [m], [s], [m/s].
+"""
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+
+from biped_drake import model_path, models_dir
+
+__all__ = [
+    "ConfigError",
+    "ContactConfig",
+    "GaitConfig",
+    "PostureConfig",
+    "WalkConfig",
+    "config_to_dict",
+    "dump_config",
+    "load_config",
+]
+
+PLANTS = ("impulse", "drake")
+SUPPORT_FEET = ("right", "left")
+TERRAINS = ("flat",)  # "slope:<deg>" is planned; rejected with a clear message until then
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; ``field`` is its dotted name (e.g. ``gait.velocity``)."""
+
+    def __init__(self, field_name: str, reason: str):
+        super().__init__(f"{field_name}: {reason}")
+        self.field = field_name
+        self.reason = reason
+
+
+# --- field checks (each raises ConfigError naming the field) --------------------------------
+
+
+def _number(name: str, value) -> float:
+    """Return value as a finite float, or raise ConfigError naming the field."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, f"must be a number, got {value!r} ({type(value).__name__})")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(name, f"must be finite, got {value!r}")
+    return value
+
+
+def _in_range(name: str, value, lo=None, hi=None, *, lo_open=False, hi_open=False, unit=""):
+    """Check lo <= value <= hi (open ends when asked); return the float value."""
+    x = _number(name, value)
+    lo_ok = lo is None or (x > lo if lo_open else x >= lo)
+    hi_ok = hi is None or (x < hi if hi_open else x <= hi)
+    if not (lo_ok and hi_ok):
+        u = f" {unit}" if unit else ""
+        if hi is None:
+            want = f"{'>' if lo_open else '>='} {lo:g}{u}"
+        elif lo is None:
+            want = f"{'<' if hi_open else '<='} {hi:g}{u}"
+        else:
+            left = "(" if lo_open else "["
+            right = ")" if hi_open else "]"
+            want = f"in {left}{lo:g}, {hi:g}{right}{u}"
+        raise ConfigError(name, f"must be {want}, got {x:g}")
+    return x
+
+
+def _vector(name: str, value, size: int, *, lo=None, lo_open=False, unit="") -> list[float]:
+    """Check a list of `size` finite numbers, each >= lo (> lo when lo_open); return floats."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise ConfigError(name, f"must be a list of {size} numbers, got {value!r}")
+    if len(value) != size:
+        raise ConfigError(name, f"must have {size} entries, got {len(value)}")
+    out = []
+    for i, v in enumerate(value):
+        out.append(_in_range(f"{name}[{i}]", v, lo, None, lo_open=lo_open, unit=unit))
+    return out
+
+
+def _choice(name: str, value, choices) -> str:
+    """Check value is one of the strings in choices."""
+    if not isinstance(value, str) or value not in choices:
+        want = ", ".join(repr(c) for c in choices)
+        raise ConfigError(name, f"must be one of {want}, got {value!r}")
+    return value
+
+
+def _as_float_list(value):
+    """Return tuples/arrays as lists of float (for YAML dumping); leave other values alone."""
+    if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
+        try:
+            return [float(v) for v in value]
+        except (TypeError, ValueError):
+            return value  # validate() reports it
+    return value
+
+
+# --- the configuration ------------------------------------------------------------------------
+
+
+@dataclass
+class GaitConfig:
+    """Walking pattern and DIPM foot placement (paper Eqs 37-44, SIMULATION RESULTS)."""
+
+    velocity: float = 0.25  # [m/s] commanded forward walking velocity (paper: 0.25)
+    step_period: float = 0.5  # [s] walking period per step T (paper: 0.5 s/step)
+    double_support: float = 0.05  # [s] double support period per step (paper: 0.05)
+    step_width: float = 0.12  # [m] lateral distance between the left and right foot centers
+    swing_height: float = 0.04  # [m] peak height of the swing foot above the ground (Eq 44)
+    start_time: float = 1.0  # [s] initial COM movement on both feet, then walk (paper: [0, 1])
+    poles: list[float] = field(default_factory=lambda: [0.3, 0.3, 0.3])  # roots of phi(z)
+    com_height: float = 0.0  # [m] pendulum height z_c; 0 = the COM height of the standing pose
+    max_step_length: float = 0.3  # [m] bound on |landing x - support x| of the planner
+    first_support: str = "right"  # foot that supports the first step: "right" or "left"
+
+    def __post_init__(self):
+        self.poles = _as_float_list(self.poles)
+        self.validate()
+
+    def validate(self, prefix: str = "gait") -> None:
+        """Raise ConfigError naming the first invalid field; return None when all are valid."""
+        p = f"{prefix}."
+        _in_range(p + "velocity", self.velocity, 0.0, 0.6, unit="m/s")
+        T = _in_range(p + "step_period", self.step_period, 0.3, 1.0, unit="s")
+        ds = _in_range(p + "double_support", self.double_support, 0.0, unit="s")
+        if ds >= 0.5 * T:
+            raise ConfigError(
+                p + "double_support",
+                f"must be less than half the step period ({0.5 * T:g} s), got {ds:g}",
+            )
+        _in_range(p + "step_width", self.step_width, 0.0, 0.5, lo_open=True, unit="m")
+        _in_range(p + "swing_height", self.swing_height, 0.0, 0.2, lo_open=True, unit="m")
+        _in_range(p + "start_time", self.start_time, 0.0, unit="s")
+        poles = _vector(p + "poles", self.poles, 3)
+        for i, z in enumerate(poles):
+            if abs(z) >= 1.0:
+                raise ConfigError(
+                    f"{p}poles[{i}]", f"must lie inside the unit circle (|z| < 1), got {z:g}"
+                )
+        h = _in_range(p + "com_height", self.com_height, 0.0, 2.0, unit="m")
+        if 0.0 < h < 0.05:
+            raise ConfigError(
+                p + "com_height", f"must be 0 (standing pose) or >= 0.05 m, got {h:g}"
+            )
+        L = _in_range(p + "max_step_length", self.max_step_length, 0.0, 1.0, lo_open=True)
+        if self.velocity * T > L:
+            raise ConfigError(
+                p + "velocity",
+                f"step length velocity * step_period = {self.velocity * T:g} m exceeds "
+                f"{p}max_step_length = {L:g} m",
+            )
+        _choice(p + "first_support", self.first_support, SUPPORT_FEET)
+
+
+@dataclass
+class PostureConfig:
+    """Posture controller: COM/attitude feedback (Eq 16) and the foot-wrench QP (Eqs 22-36)."""
+
+    kp_com: list[float] = field(default_factory=lambda: [64.0, 64.0, 225.0])  # [1/s^2]
+    kd_com: list[float] = field(default_factory=lambda: [16.0, 16.0, 30.0])  # [1/s]
+    kp_att: list[float] = field(default_factory=lambda: [225.0, 225.0, 100.0])  # [1/s^2]
+    kd_att: list[float] = field(default_factory=lambda: [30.0, 30.0, 20.0])  # [1/s]
+    weights: list[float] = field(default_factory=lambda: [1.0] * 6)  # diag of C1 (Eq 26)
+    eps: float = 1e-3  # [-] weight of the left/right balance term (Eq 24)
+    zmp_margin: float = 0.01  # [m] shrinks the ZMP box half-sizes d_x, d_y of each sole
+    yaw_friction: float = 0.05  # [m] mu', bound of |n_z| per unit f_z (yaw friction)
+
+    def __post_init__(self):
+        for name in ("kp_com", "kd_com", "kp_att", "kd_att", "weights"):
+            setattr(self, name, _as_float_list(getattr(self, name)))
+        self.validate()
+
+    def validate(self, prefix: str = "posture") -> None:
+        """Raise ConfigError naming the first invalid field; return None when all are valid."""
+        p = f"{prefix}."
+        for name in ("kp_com", "kd_com", "kp_att", "kd_att"):
+            _vector(p + name, getattr(self, name), 3, lo=0.0)
+        _vector(p + "weights", self.weights, 6, lo=0.0, lo_open=True)
+        _in_range(p + "eps", self.eps, 0.0, lo_open=True)
+        _in_range(p + "zmp_margin", self.zmp_margin, 0.0, 0.05, hi_open=True, unit="m")
+        _in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
+
+
+@dataclass
+class ContactConfig:
+    """Contact with the environment (paper: impulse contact, Coulomb friction, restitution)."""
+
+    friction: float = 0.8  # [-] Coulomb friction coefficient mu
+    restitution: float = 0.0  # [-] restitution coefficient lambda, 0 = plastic impact
+    terrain: str = "flat"  # "flat" ("slope:<deg>" is planned, not supported yet)
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self, prefix: str = "contact") -> None:
+        """Raise ConfigError naming the first invalid field; return None when all are valid."""
+        p = f"{prefix}."
+        _in_range(p + "friction", self.friction, 0.0, 2.0, lo_open=True)
+        _in_range(p + "restitution", self.restitution, 0.0, 1.0)
+        if isinstance(self.terrain, str) and self.terrain.startswith("slope:"):
+            raise ConfigError(p + "terrain", f"{self.terrain!r}: slopes are not supported yet")
+        _choice(p + "terrain", self.terrain, TERRAINS)
+
+
+@dataclass
+class WalkConfig:
+    """Everything one walking run needs; defaults reproduce the paper's SIMULATION RESULTS."""
+
+    model: str = "biped20.urdf"  # shipped model name (biped_drake.model_path) or a file path
+    duration: float = 10.0  # [s] simulated time
+    time_step: float = 2.0**-10  # [s] plant step; exact in binary (DESIGN, drake#15021)
+    control_ticks: int = 1  # control period = control_ticks * time_step
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    posture: PostureConfig = field(default_factory=PostureConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    plant: str = "impulse"  # "impulse" (the paper's simulator) or "drake" (MultibodyPlant)
+    meshcat: bool = False  # show the run live in Drake's Meshcat
+
+    def __post_init__(self):
+        self.validate()
+
+    @property
+    def control_period(self) -> float:
+        """Return the control period control_ticks * time_step [s]."""
+        return self.control_ticks * self.time_step
+
+    def validate(self) -> None:
+        """Raise ConfigError naming the first invalid field; return None when all are valid."""
+        if not isinstance(self.model, str) or not self.model.strip():
+            raise ConfigError("model", f"must be a non-empty file name or path, got {self.model!r}")
+        _in_range("duration", self.duration, 0.0, lo_open=True, unit="s")
+        dt = _in_range("time_step", self.time_step, 0.0, 0.01, lo_open=True, unit="s")
+        n = self.control_ticks
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ConfigError("control_ticks", f"must be an integer >= 1, got {n!r}")
+        for name, cls in (
+            ("gait", GaitConfig),
+            ("posture", PostureConfig),
+            ("contact", ContactConfig),
+        ):
+            sub = getattr(self, name)
+            if not isinstance(sub, cls):
+                raise ConfigError(name, f"must be a {cls.__name__}, got {type(sub).__name__}")
+            sub.validate(name)
+        if n * dt > self.gait.step_period / 10.0:
+            raise ConfigError(
+                "control_ticks",
+                f"control period control_ticks * time_step = {n * dt:g} s must be at most "
+                f"gait.step_period / 10 = {self.gait.step_period / 10.0:g} s",
+            )
+        _choice("plant", self.plant, PLANTS)
+        if not isinstance(self.meshcat, bool):
+            raise ConfigError("meshcat", f"must be true or false, got {self.meshcat!r}")
+
+    def model_file(self) -> Path:
+        """Return the model file's absolute path: a shipped model name first, else a path."""
+        name = self.model
+        if Path(name).name == name:  # a bare name: look among the shipped models first
+            try:
+                return model_path(name)
+            except FileNotFoundError:
+                pass
+        path = Path(name).expanduser()
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"model: {name!r} is neither a shipped model (in {models_dir()}) nor a file"
+            )
+        return path.resolve()
+
+
+_SECTIONS = {"gait": GaitConfig, "posture": PostureConfig, "contact": ContactConfig}
+
+
+def _check_keys(data, schema, where: str, prefix: str = "") -> None:
+    """Raise ConfigError for unknown keys or non-mapping sections in untyped YAML data."""
+    if not isinstance(data, dict):
+        if not prefix:
+            raise ConfigError(where, f"must hold a mapping of fields, got {data!r}")
+        raise ConfigError(
+            prefix.rstrip("."), f"must be a mapping of fields, got {data!r} (in {where})"
+        )
+    known = {f.name: f for f in dataclasses.fields(schema)}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if key not in known:
+            raise ConfigError(
+                name, f"unknown field (in {where}); known fields: {', '.join(sorted(known))}"
+            )
+        kind = known[key].type  # a real type: pydrake's yaml needs them (no string annotations)
+        if prefix == "" and key in _SECTIONS:
+            _check_keys(value, _SECTIONS[key], where, prefix=f"{name}.")
+        elif kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise ConfigError(name, f"must be a number, got {value!r} (in {where})")
+        elif kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ConfigError(name, f"must be an integer, got {value!r} (in {where})")
+        elif kind is bool and not isinstance(value, bool):
+            raise ConfigError(name, f"must be true or false, got {value!r} (in {where})")
+        elif kind is str and not isinstance(value, str):
+            raise ConfigError(name, f"must be a string, got {value!r} (in {where})")
+        elif kind == list[float] and not (
+            isinstance(value, list)
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
+            raise ConfigError(name, f"must be a list of numbers, got {value!r} (in {where})")
+
+
+def load_config(path, defaults: WalkConfig | None = None) -> WalkConfig:
+    """Return the validated WalkConfig of a YAML file; fields absent from it keep `defaults`."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file not found: {path}")
+    text = path.read_text()
+    base = dataclasses.replace(defaults) if defaults is not None else WalkConfig()
+    if not text.strip():
+        return base
+    where = str(path)
+    try:
+        raw = yaml_load(data=text)
+    except Exception as err:  # the YAML parser reports syntax errors through RuntimeError
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ConfigError(where, f"not valid YAML: {first}") from err
+    if raw is None:
+        return base
+    _check_keys(raw, WalkConfig, where)
+    try:
+        config = yaml_load_typed(schema=WalkConfig, data=text, defaults=base)
+    except ConfigError:
+        raise
+    except (RuntimeError, ValueError, TypeError, AssertionError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ConfigError(where, first) from err
+    try:  # yaml_load_typed sets fields after construction: validate the result
+        config.validate()
+    except ConfigError as err:
+        raise ConfigError(err.field, f"{err.reason} (in {where})") from None
+    return config
+
+
+def dump_config(config: WalkConfig) -> str:
+    """Return the YAML text of a config (all fields), loadable again by load_config."""
+    return yaml_dump_typed(config)
+
+
+def config_to_dict(config: WalkConfig) -> dict:
+    """Return the config as a plain JSON-serializable dict (nested sections as dicts)."""
+    return dataclasses.asdict(config)
