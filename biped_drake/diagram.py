@@ -266,6 +266,25 @@ def build_walking_diagram(
     return WalkingDiagram(diagram, setup, plant, planner, posture, legs, loggers, meshcat)
 
 
+DEBOUNCE_SAMPLES = 4  # contact blips shorter than this many samples are not phases
+
+
+def debounce(codes: np.ndarray, min_run: int) -> np.ndarray:
+    """Return codes with runs shorter than min_run samples replaced by the preceding code.
+
+    The swing foot touches the ground ~2 ticks before its scheduled landing, then leaves it
+    for a tick or two (a brief impact); such blips are not support phases.
+    """
+    out = codes.copy()
+    start = 0
+    for i in range(1, len(out) + 1):
+        if i == len(out) or out[i] != out[start]:
+            if i - start < min_run and start > 0:
+                out[start:i] = out[start - 1]
+            start = i
+    return out
+
+
 def fell(robot: RobotModel, x: np.ndarray, z_c: float) -> bool:
     """Return True if the COM dropped below 60 % of z_c or the body tilted over 45 deg."""
     com = robot.com(x)
@@ -338,9 +357,10 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     # 2 % of the weight (lighter touches, e.g. a toe leaving the ground, are not steps).
     threshold = 0.02 * robot.total_mass * 9.81
     loaded_R, loaded_L = wR[:, 2] > threshold, wL[:, 2] > threshold
-    support = np.select(
+    contact = np.select(
         [loaded_R & loaded_L, loaded_R, loaded_L], [DOUBLE, RIGHT, LEFT], default=NONE
     )
+    support = debounce(contact, DEBOUNCE_SAMPLES)
     return {
         "t": t,
         "x": X,
@@ -355,6 +375,7 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
         "foot_right": feet[RIGHT],
         "foot_left": feet[LEFT],
         "support": support,
+        "contact": contact,
         "plan": logs["plan"].data().T,
     }
 

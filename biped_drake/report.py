@@ -154,24 +154,38 @@ def support_polygon_points(log, size=SOLE_SIZE) -> np.ndarray:
     L = check_log(log)
     right = sole_corners(L["foot_right"], L.get("foot_yaw_right"), size)
     left = sole_corners(L["foot_left"], L.get("foot_yaw_left"), size)
-    s = L["support"][:, None, None]
+    code = _contact_codes(L)
+    s = code[:, None, None]
     first = np.where(s == LEFT, left, right)
     second = np.where(s == RIGHT, right, left)
     pts = np.concatenate([first, second], axis=1)
-    pts[L["support"] == NONE] = np.nan
+    pts[code == NONE] = np.nan
     return pts
+
+
+def _contact_codes(L) -> np.ndarray:
+    """Return the feet in contact per sample: log['contact'] if logged (the raw contact the
+    plant applied; 'support' may be debounced into gait phases), else log['support']."""
+    c = L.get("contact")
+    if c is None:
+        return L["support"]
+    c = np.asarray(c).astype(int)
+    if c.shape != L["support"].shape or not np.all(np.isin(c, (DOUBLE, RIGHT, LEFT, NONE))):
+        raise ValueError("log['contact'] must be like log['support'] (codes 0-3)")
+    return c
 
 
 def zmp_margins(log, size=SOLE_SIZE) -> np.ndarray:
     """Return the ZMP's signed distance [m] to the support polygon boundary (T,), + inside.
 
-    The support polygon is the convex hull of the supporting soles (rectangles of `size`
-    centered at the foot centers, yawed by foot_yaw_* when logged); NaN where support == 3.
+    The support polygon is the convex hull of the soles in contact (log['contact'] if logged,
+    else log['support']; rectangles of `size` centered at the foot centers, yawed by
+    foot_yaw_* when logged); NaN where no foot is in contact.
     """
     L = check_log(log)
     pts = support_polygon_points(L, size)
     out = np.full(L["t"].shape[0], np.nan)
-    has = L["support"] != NONE
+    has = _contact_codes(L) != NONE
     if np.any(has):
         out[has] = polygon_margin(pts[has], L["zmp"][has, :2])
     return out

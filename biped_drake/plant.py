@@ -1,0 +1,284 @@
+"""ImpulsePlant: the paper's simulator (Eqs 45-49, 65-84) as a discrete Drake LeafSystem.
+
+Every time_step h the discrete update reads the pre-update state (x, v) and the joint torque
+and computes, with the robot's Newton-Euler dynamics (biped_drake.dynamics):
+
+  u = [0 (6); tau - D omega]            joint torques minus viscous damping (Eq 62)
+  Δf_b = h (u - b(x, v))                the uncontrollable impulse (Eq 66)
+  active points: collision-box vertices and sphere bottoms at or below the terrain
+  v(t+h) = v_+ of the impulse problem   (Eqs 66-71, exact cone; `biped_drake.contact`), or
+           v + H^-1 Δf_b without contact (Eq 48)
+  p_B(t+h) = p_B + h v_B                (Eq 45)
+  A_B(t+h) = T(h omega_B) A_B           (Eqs 46, 49: Rodrigues, then one orthonormalizing
+                                         Newton step A <- A (3 I - A^T A) / 2)
+  theta(t+h) = theta + h omega          (Eq 47)
+
+The position update is the paper's explicit Euler: it uses v(t), the velocity before this
+step's impulse. Penetration is corrected at the velocity level (`contact.penetration_bias`,
+beta = 0.1, slop = 0.1 mm by default): a point deeper than the slop must separate at
+beta * (depth - slop) / h, so an impact's penetration decays geometrically and never builds
+up.
+
+Ports (DESIGN "Public API"): input "joint_torque" (N) [N m] (unconnected = zero torque, as
+for MultibodyPlant's actuation input); outputs "state" = [x; v] (18 + 2N), "foot_wrenches"
+(6 per foot, `robot.feet` order: [f (3) [N], n (3) [N m] about the sole center], world,
+impulse / h), "contact_impulses" (3 per candidate point, world [N s], zero when inactive),
+"contact_active" (per candidate point, 1.0 or 0.0). All outputs copy discrete state (group 0:
+[x; v]; group 1: the last step's contact results), so no output depends on the input: the
+plant has no direct feedthrough and a controller may read its state and feed torque back in
+the same step (same-time events read the pre-update state).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, DiscreteStateIndex, LeafSystem
+
+from biped_drake import contact
+from biped_drake.dynamics import cross
+from biped_drake.terrain import Flat, Terrain
+
+__all__ = ["ImpulsePlant"]
+
+
+def _positive_step(time_step) -> float:
+    if isinstance(time_step, bool) or not isinstance(
+        time_step, (int, float, np.integer, np.floating)
+    ):
+        raise TypeError(f"time_step must be a real number [s], got {type(time_step).__name__}")
+    h = float(time_step)
+    if not math.isfinite(h) or h <= 0.0:
+        raise ValueError(f"time_step must be finite and > 0 [s], got {h}")
+    return h
+
+
+def _rodrigues(w: np.ndarray, eye3: np.ndarray) -> np.ndarray:
+    """Return T(w) (3,3) of Eq 49: the rotation by psi = |w| [rad] about r = w / |w|."""
+    psi = math.sqrt(float(w @ w))
+    if psi < 1e-300:
+        return eye3.copy()
+    r = w / psi
+    c, s = math.cos(psi), math.sin(psi)
+    K = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    return c * eye3 + (1.0 - c) * np.outer(r, r) + s * K
+
+
+class ImpulsePlant(LeafSystem):
+    """The paper's impulse-contact simulator of a RobotModel as a discrete LeafSystem.
+
+    robot: a `biped_drake.robot.RobotModel`; time_step h [s] > 0; terrain: a
+    `biped_drake.terrain.Terrain`; friction μ >= 0; restitution λ in [0, 1]; gravity (3,)
+    [m/s^2] in W. stabilization (beta in [0, 0.25]) and slop [m] >= 0: the penetration
+    correction (`contact.penetration_bias`). stick_shortcut: see `contact.ImpulseSolver`.
+    """
+
+    def __init__(
+        self,
+        robot,
+        time_step: float = 1e-3,
+        terrain: Terrain | None = None,
+        friction: float = 0.8,
+        restitution: float = 0.0,
+        gravity=(0.0, 0.0, -9.81),
+        *,
+        stabilization: float = 0.1,
+        slop: float = 1e-4,
+        stick_shortcut: bool = True,
+        max_iterations: int = 100,
+    ):
+        super().__init__()
+        h = _positive_step(time_step)
+        terrain = Flat() if terrain is None else terrain
+        if not isinstance(terrain, Terrain):
+            raise TypeError(f"terrain must be a biped_drake.terrain.Terrain, got {terrain!r}")
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ValueError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
+        beta = float(stabilization)
+        if not (0.0 <= beta <= 0.25):
+            raise ValueError(f"stabilization must be in [0, 0.25], got {beta}")
+        slop = float(slop)
+        if not (math.isfinite(slop) and slop >= 0.0):
+            raise ValueError(f"slop must be finite and >= 0 [m], got {slop}")
+        # ImpulseSolver validates friction (>= 0) and restitution ([0, 1]) with ValueError.
+        self._solver = contact.ImpulseSolver(
+            friction, restitution, stick_shortcut=stick_shortcut, max_iterations=max_iterations
+        )
+        self.robot = robot
+        self.time_step = h
+        self.terrain = terrain
+        self.friction = self._solver.friction
+        self.restitution = self._solver.restitution
+        self.gravity = g
+        self.stabilization = beta
+        self.slop = slop
+
+        N = robot.num_joints
+        nv = robot.num_velocities
+        self._N, self._nv, self._nx = N, nv, 12 + N
+        self._damping = np.asarray(robot.damping, dtype=float).copy()
+        self._links = np.asarray(robot.contact_links, dtype=int).copy()
+        self._radius = np.asarray(robot.contact_radius, dtype=float).copy()
+        mc = self._links.shape[0]
+        self._mc = mc
+        feet = list(robot.feet)
+        self.feet = feet
+        nf = len(feet)
+        self._nf = nf
+        # Membership of candidate points in feet (by link) and each foot's sole center.
+        self._foot_of_point = np.full(mc, -1, dtype=int)
+        for k, foot in enumerate(feet):
+            self._foot_of_point[self._links == foot.link] = k
+        self._foot_links = np.array([foot.link for foot in feet], dtype=int)
+        self._foot_of_point_clipped = np.maximum(self._foot_of_point, 0)
+        self._foot_membership = np.zeros((nf, mc))  # 1 where point j belongs to foot k
+        on = self._foot_of_point >= 0
+        self._foot_membership[self._foot_of_point[on], np.nonzero(on)[0]] = 1.0
+        self._foot_center_L = np.array([foot.center_L for foot in feet], dtype=float).reshape(nf, 3)
+        self._u = np.zeros(nv)
+        self._zero_tau = np.zeros(N)
+        self._eye3 = np.eye(3)
+        # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
+        # active flags (mc), candidate contact points (3 mc) [m] and sole centers (3 nf) [m]
+        # in W; foot_wrenches is computed from them when read.
+        self._info_size = 7 * mc + 3 * nf
+        self._info_zero = np.zeros(self._info_size)
+        self._no_points = np.zeros(0, dtype=int)
+        self._sl_impulse = slice(0, 3 * mc)
+        self._sl_active = slice(3 * mc, 4 * mc)
+        self._sl_points = slice(4 * mc, 7 * mc)
+        self._sl_centers = slice(7 * mc, 7 * mc + 3 * nf)
+
+        x0 = robot.neutral_configuration()
+        self._state_index = self.DeclareDiscreteState(np.concatenate([x0, np.zeros(nv)]))
+        self._info_index = self.DeclareDiscreteState(self._info_size)
+        self._torque_port = self.DeclareVectorInputPort("joint_torque", N)
+        self.DeclareStateOutputPort("state", self._state_index)
+        info = {self.discrete_state_ticket(DiscreteStateIndex(int(self._info_index)))}
+        self.DeclareVectorOutputPort(
+            "foot_wrenches", BasicVector(6 * nf), self._calc_wrenches, prerequisites_of_calc=info
+        )
+        self.DeclareVectorOutputPort(
+            "contact_impulses", BasicVector(3 * mc), self._calc_impulses, info
+        )
+        self.DeclareVectorOutputPort("contact_active", BasicVector(mc), self._calc_active, info)
+        self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._step)
+
+    # ------------------------------------------------------------------ public helpers
+    @property
+    def num_contact_points(self) -> int:
+        """Number of candidate contact points (the robot's box vertices and spheres)."""
+        return self._mc
+
+    def set_state(self, context, x, v) -> None:
+        """Set the plant's state [x; v] in its own context (validated; contact info cleared)."""
+        x = self.robot.check_x(x)
+        v = self.robot.check_v(v)
+        context.get_mutable_discrete_state(self._state_index).SetFromVector(np.concatenate([x, v]))
+        context.get_mutable_discrete_state(self._info_index).SetFromVector(
+            np.zeros(self._info_size)
+        )
+
+    def get_state(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """Return copies of (x, v) from the plant's context."""
+        s = context.get_discrete_state(self._state_index).get_value()
+        return s[: self._nx].copy(), s[self._nx :].copy()
+
+    # ------------------------------------------------------------------ outputs
+    def _calc_impulses(self, context, output) -> None:
+        output.SetFromVector(
+            context.get_discrete_state(self._info_index).get_value()[self._sl_impulse]
+        )
+
+    def _calc_active(self, context, output) -> None:
+        output.SetFromVector(
+            context.get_discrete_state(self._info_index).get_value()[self._sl_active]
+        )
+
+    # ------------------------------------------------------------------ the step
+    def _step(self, context, discrete_state) -> None:
+        """One explicit Euler step with the contact impulse (Eqs 45-49, 65-71)."""
+        h = self.time_step
+        nx = self._nx
+        s = context.get_discrete_state(self._state_index).get_value()
+        if not np.all(np.isfinite(s)):
+            bad = np.nonzero(~np.isfinite(s))[0].tolist()
+            raise ValueError(
+                f"ImpulsePlant: non-finite state at t = {context.get_time():.9g} s "
+                f"(entries {bad} of [x; v])"
+            )
+        x = s[:nx]
+        v = s[nx:]
+        port = self._torque_port
+        if self._N and port.HasValue(context):
+            tau = port.Eval(context)
+            if not np.all(np.isfinite(tau)):
+                bad = np.nonzero(~np.isfinite(tau))[0].tolist()
+                names = [self.robot.joint_names[i] for i in bad]
+                raise ValueError(
+                    f"ImpulsePlant: non-finite joint_torque at t = {context.get_time():.9g} s "
+                    f"(joints {names})"
+                )
+        else:
+            tau = self._zero_tau
+        robot = self.robot
+        kin = robot.kinematics(x)
+        H = robot.mass_matrix(x, kin)
+        b = robot.bias(x, v, kin, self.gravity)
+        u = self._u
+        u[6:] = tau - self._damping * v[6:]  # Eq 62: joint torque minus viscous damping
+        dfb = h * (u - b)  # Eq 66
+
+        info = self._info_zero.copy()
+        if self._mc:
+            centers = robot.contact_points_W(kin)
+            phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
+            idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
+        else:
+            idx = self._no_points
+        try:
+            if idx.size:
+                J = robot.point_jacobians(kin, self._links[idx], p_WC[idx])
+                bias = contact.penetration_bias(phi[idx], h, self.stabilization, self.slop)
+                res = self._solver._solve(H, J, n_W[idx], v, dfb, bias)
+                v_next = res.v_plus
+                impulses = info[self._sl_impulse].reshape(-1, 3)  # views into info
+                impulses[idx] = res.impulse_W
+                info[self._sl_active][idx] = 1.0
+                info[self._sl_points] = p_WC.ravel()
+                if self._nf:
+                    R = kin.R_WL[self._foot_links]
+                    info[self._sl_centers] = (
+                        kin.p_WL[self._foot_links] + np.einsum("fij,fj->fi", R, self._foot_center_L)
+                    ).ravel()
+            else:
+                v_next = v + np.linalg.solve(H, dfb)  # Eq 48 without contact
+        except (RuntimeError, ValueError) as err:  # solver failure; H not positive definite
+            raise RuntimeError(
+                f"ImpulsePlant: contact solve failed at t = {context.get_time():.9g} s: {err}"
+            ) from err
+
+        x_next = np.empty_like(x)
+        x_next[0:3] = x[0:3] + h * v[0:3]  # Eq 45
+        A = _rodrigues(h * v[3:6], self._eye3) @ x[3:12].reshape(3, 3)  # Eqs 46, 49
+        A = 0.5 * A @ (3.0 * self._eye3 - A.T @ A)  # keep A_B orthonormal (Newton step)
+        x_next[3:12] = A.ravel()
+        x_next[12:] = x[12:] + h * v[6:]  # Eq 47
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+            np.concatenate([x_next, v_next])
+        )
+        discrete_state.get_mutable_vector(self._info_index).SetFromVector(info)
+
+    def _calc_wrenches(self, context, output) -> None:
+        """foot_wrenches from the stored impulses [N s], points and sole centers (W) / h."""
+        info = context.get_discrete_state(self._info_index).get_value()
+        f = info[self._sl_impulse].reshape(-1, 3) * (1.0 / self.time_step)
+        p_WC = info[self._sl_points].reshape(-1, 3)
+        centers = info[self._sl_centers].reshape(-1, 3)
+        r = p_WC - centers[self._foot_of_point_clipped]  # lever arms (rows off-foot unused)
+        out = np.empty((self._nf, 6))
+        out[:, :3] = self._foot_membership @ f
+        out[:, 3:] = self._foot_membership @ cross(r, f)
+        output.SetFromVector(out.ravel())

@@ -1,0 +1,333 @@
+"""Impulse problem (Eqs 66-84) on a hand-built free box: closed forms and KKT conditions.
+
+The box uses the paper's velocity v = [v_B, omega_B] with the base at the COM, so
+H = blockdiag(m I3, I_W) and the Jacobian of a body point at world offset r from the COM is
+J = [I3, -[r]x] (v_p = v_B + omega x r).
+"""
+
+import numpy as np
+import pytest
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+
+from biped_drake.contact import (
+    ImpulseSolver,
+    contact_frames,
+    contact_geometry,
+    kkt_residuals,
+    normal_target,
+    penetration_bias,
+    solve_impulse,
+)
+from biped_drake.terrain import Flat, Slope
+
+M = 1.0  # [kg], models/box.urdf
+A, B, C = 0.2, 0.1, 0.05  # [m] box size
+I_BOX = M / 12.0 * np.diag([B * B + C * C, A * A + C * C, A * A + B * B])  # [kg m^2]
+H_BOX = np.block([[M * np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), I_BOX]])
+CORNERS = np.array([[sx * A / 2, sy * B / 2, -C / 2] for sx in (-1, 1) for sy in (-1, 1)])
+UP = np.tile([0.0, 0.0, 1.0], (4, 1))
+G = 9.81  # [m/s^2]
+h = 2.0**-10  # [s]
+DFB_GRAVITY = h * np.array([0.0, 0.0, -M * G, 0.0, 0.0, 0.0])  # Eq 66: h (u - b), b = m g
+
+
+def skew(r):
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+def box_jacobians(offsets):
+    """J (m,3,6) of body points at world offsets r from the COM: [I3, -[r]x]."""
+    return np.array([np.hstack([np.eye(3), -skew(r)]) for r in offsets])
+
+
+J_BOX = box_jacobians(CORNERS)
+
+# Clarabel's tolerances are 1e-8 on the scaled problem (|q|_max = 1): KKT residuals scale
+# with the step's velocity V [m/s] and impulse P [N s] scales. 1e-6 relative leaves margin.
+REL = 1e-6
+
+
+def assert_kkt(J, n, v_minus, res, mu, lam, H, dfb, V, P, bias=None):
+    """All KKT residuals (Eqs 66, 79-84) within solver accuracy for velocity/impulse scales."""
+    r = kkt_residuals(J, n, v_minus, res.v_plus, res.impulse_W, mu, lam, bias, H, dfb)
+    tol = {
+        "eq79": REL * P,
+        "eq80": REL * P * V,
+        "eq81": REL * P * V,
+        "eq82": REL * P,
+        "eq83": REL * V,
+        "eq84": REL * max(P * V, V),
+        "eq66": 1e-12 * P,  # v_+ is computed from the impulses: rounding only
+    }
+    for key, value in r.items():
+        assert value <= tol[key], f"{key} residual {value:.3e} > {tol[key]:.3e}"
+
+
+@pytest.mark.parametrize("shortcut", [True, False])
+@pytest.mark.parametrize("lam", [0.0, 0.5, 1.0])
+def test_normal_impact_restitution(lam, shortcut):
+    """A flat box hitting the ground at V leaves at lambda V (plastic stops, elastic reverses)."""
+    V = 1.3
+    v = np.array([0.0, 0.0, -V, 0.0, 0.0, 0.0])
+    res = ImpulseSolver(0.5, lam, stick_shortcut=shortcut).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    # Eq 83 with equality (the contact is loaded): v_z+ = lambda V; no rotation, no slip
+    expected = np.array([0.0, 0.0, lam * V, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(res.v_plus, expected, atol=REL * V)
+    # the total normal impulse is the momentum change plus this step's weight
+    assert res.impulse_W[:, 2].sum() == pytest.approx(M * (1 + lam) * V + M * G * h, rel=REL)
+    assert res.method == ("stick" if shortcut else "clarabel")
+    assert_kkt(J_BOX, UP, v, res, 0.5, lam, H_BOX, DFB_GRAVITY, V, M * 2 * V)
+
+
+def test_sticking_inside_cone():
+    """A slow slide that friction can stop within the step sticks: v_+ = 0, f inside cone."""
+    mu = 0.8
+    v = np.array([0.005, -0.002, -0.01, 0.0, 0.0, 0.0])  # [m/s]
+    for shortcut in (True, False):
+        res = ImpulseSolver(mu, 0.0, stick_shortcut=shortcut).solve(
+            H_BOX, J_BOX, UP, v, DFB_GRAVITY
+        )
+        np.testing.assert_allclose(res.v_plus, 0.0, atol=REL * 0.01)
+        ft = np.linalg.norm(res.impulse_C[:, :2], axis=1)
+        assert np.all(ft < mu * res.impulse_C[:, 2])
+        np.testing.assert_allclose(res.impulse_W.sum(0)[:2], -M * v[:2], rtol=1e-6)
+        assert_kkt(J_BOX, UP, v, res, mu, 0.0, H_BOX, DFB_GRAVITY, 0.01, 0.02)
+
+
+def test_sliding_on_cone_boundary():
+    """A fast slide: every impulse on the cone boundary against the slip; closed-form v_+.
+
+    With the velocity-level cone, Eqs 79-84 give w_n = mu |v_t+| (the box "glides") and
+    f_t = -mu f_n, so v_t+ = (v_t - mu g h) / (1 + mu^2) and v_z+ = mu v_t+; the normal
+    pressure shifts forward (center of pressure mu c/2 ahead) so the box does not pitch.
+    """
+    mu, vt = 0.3, 1.0
+    direction = np.array([0.6, 0.8, 0.0])
+    v = np.concatenate([vt * direction, np.zeros(3)])
+    res = ImpulseSolver(mu, 0.0).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    assert res.method == "clarabel"
+    vt_plus = (vt - mu * G * h) / (1 + mu * mu)
+    expected = np.concatenate([vt_plus * direction + [0, 0, mu * vt_plus], np.zeros(3)])
+    np.testing.assert_allclose(res.v_plus, expected, atol=REL * vt)
+    f = res.impulse_C
+    ft = f[:, :2]
+    np.testing.assert_allclose(np.linalg.norm(ft, axis=1), mu * f[:, 2], rtol=1e-6)
+    np.testing.assert_allclose(
+        ft / np.linalg.norm(ft, axis=1)[:, None], -direction[:2][None].repeat(4, 0), atol=1e-6
+    )
+    assert_kkt(J_BOX, UP, v, res, mu, 0.0, H_BOX, DFB_GRAVITY, vt, M * vt)
+
+
+def test_frictionless_slide_keeps_tangential_velocity():
+    """mu = 0: only normal impulses; the tangential velocity is untouched, the fall stopped."""
+    v = np.array([1.0, 0.5, -0.2, 0.0, 0.0, 0.0])
+    res = solve_impulse(H_BOX, J_BOX, UP, v, DFB_GRAVITY, 0.0, 0.0)
+    np.testing.assert_allclose(res.v_plus, [1.0, 0.5, 0.0, 0, 0, 0], atol=REL)
+    np.testing.assert_array_equal(res.impulse_C[:, :2], 0.0)
+
+
+@pytest.mark.parametrize("factor, sticks", [(0.9, True), (1.1, False)])
+def test_twisting_moment_sticks_below_mu_m_g_r(factor, sticks):
+    """A yaw torque on a box resting on 4 corners sticks iff tau < mu m g r (r: corner radius)."""
+    mu = 0.5
+    r = np.hypot(A / 2, B / 2)
+    tau = factor * mu * M * G * r  # [N m]
+    dfb = DFB_GRAVITY + h * np.array([0.0, 0.0, 0.0, 0.0, 0.0, tau])
+    res = ImpulseSolver(mu, 0.0).solve(H_BOX, J_BOX, UP, np.zeros(6), dfb)
+    wz = res.v_plus[5]
+    if sticks:
+        assert abs(wz) < REL * h * tau / I_BOX[2, 2]
+        assert res.method == "stick"
+    else:
+        # on the cone boundary: the friction moment mu m g h r is all that resists
+        f = res.impulse_C
+        np.testing.assert_allclose(np.linalg.norm(f[:, :2], axis=1), mu * f[:, 2], rtol=1e-5)
+        assert wz > 0.01 * h * tau / I_BOX[2, 2]
+    assert_kkt(J_BOX, UP, np.zeros(6), res, mu, 0.0, H_BOX, dfb, h * tau / I_BOX[2, 2], M * G * h)
+
+
+def test_rotated_problem_rotates_solution():
+    """Frame invariance: rotating the world (H, J, normals, v, dfb) rotates v_+ and impulses."""
+    rng = np.random.default_rng(4)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    R = q * np.sign(np.linalg.det(q))
+    P = np.kron(np.eye(2), R)  # acts on [v_B, omega_B]
+    v = np.array([0.4, -0.3, -0.8, 0.5, 0.2, -0.1])
+    for mu in (0.2, 1.0):
+        base = solve_impulse(H_BOX, J_BOX, UP, v, DFB_GRAVITY, mu, 0.3)
+        rot = solve_impulse(
+            P @ H_BOX @ P.T, R @ J_BOX @ P.T, UP @ R.T, P @ v, P @ DFB_GRAVITY, mu, 0.3
+        )
+        np.testing.assert_allclose(rot.v_plus, P @ base.v_plus, atol=1e-6)
+        # impulses are unique here only as a wrench; compare the total force and moment
+        np.testing.assert_allclose(rot.impulse_W.sum(0), R @ base.impulse_W.sum(0), atol=1e-6)
+
+
+def _random_problem(rng, nv=14, m=6):
+    """A random SPD H and point Jacobians of points on two rigid 'feet' (singular Q_1)."""
+    X = rng.normal(size=(nv, nv))
+    H = X @ X.T / nv + 0.2 * np.eye(nv)
+    J = []
+    for _ in range(2):
+        Jf = rng.normal(size=(6, nv))
+        for _ in range(m // 2):
+            J.append(np.hstack([np.eye(3), -skew(rng.uniform(-0.1, 0.1, 3))]) @ Jf)
+    J = np.array(J)
+    normals = rng.normal(size=(m, 3)) * [0.2, 0.2, 0.0] + [0.0, 0.0, 1.0]
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    v = rng.normal(size=nv) * 0.3
+    dfb = rng.normal(size=nv) * 0.05
+    return H, J, normals, v, dfb
+
+
+def _velocity_dual(H, J, normals, v, dfb, mu, target):
+    """Independent reference: v_+ = argmin |v - v_free|_H s.t. J_C v + c in the dual cone."""
+    R = contact_frames(normals)
+    J_C = np.einsum("mia,mib->mab", R, J)
+    v_free = v + np.linalg.solve(H, dfb)
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(len(v))
+    prog.AddQuadraticCost(H, -H @ v_free, x, is_convex=True)
+    S = np.array([[0.0, 0.0, 1.0], [mu, 0.0, 0.0], [0.0, mu, 0.0]])
+    for i in range(J.shape[0]):
+        prog.AddLorentzConeConstraint(S @ J_C[i], S @ [0.0, 0.0, -target[i]], x)
+    opts = SolverOptions()
+    for key in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+        opts.SetOption(ClarabelSolver.id(), key, 1e-12)
+    result = ClarabelSolver().Solve(prog, None, opts)
+    assert result.is_success()
+    return result.GetSolution(x)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_random_problems_kkt_and_dual_reference(seed):
+    """Random multi-body problems: KKT residuals at solver accuracy; v_+ equals the dual's."""
+    rng = np.random.default_rng(seed)
+    H, J, normals, v, dfb = _random_problem(rng)
+    mu, lam = 0.6, 0.4
+    bias = rng.uniform(0.0, 0.05, J.shape[0])
+    res = ImpulseSolver(mu, lam).solve(H, J, normals, v, dfb, bias)
+    V = np.abs(res.v_plus).max() + np.abs(v).max()
+    P = np.abs(res.impulse_W).max() + 1e-3
+    assert_kkt(J, normals, v, res, mu, lam, H, dfb, V, P, bias)
+    ref = _velocity_dual(H, J, normals, v, dfb, mu, res.target)
+    # v_+ error of an interior point method ~ sqrt(gap tolerance 1e-8) relative
+    np.testing.assert_allclose(res.v_plus, ref, atol=3e-5 * V)
+
+
+def test_stick_shortcut_agrees_with_interior_point():
+    """The all-sticking shortcut, when accepted, gives the interior-point v_+ and wrench."""
+    v = np.array([0.01, 0.0, -0.05, 0.0, 0.1, 0.0])
+    fast = ImpulseSolver(1.0, 0.0).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    slow = ImpulseSolver(1.0, 0.0, stick_shortcut=False).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    assert fast.method == "stick" and slow.method == "clarabel"
+    np.testing.assert_allclose(fast.v_plus, slow.v_plus, atol=1e-7)
+    wrench = lambda r: np.concatenate(  # noqa: E731
+        [r.impulse_W.sum(0), np.cross(CORNERS, r.impulse_W).sum(0)]
+    )
+    np.testing.assert_allclose(wrench(fast), wrench(slow), atol=1e-8)
+
+
+def test_slope_normal_cone_about_local_normal():
+    """On a slope the cone is about the slope normal: a resting box with mu > tan sticks."""
+    angle, mu = 0.3, 0.5  # tan(0.3) = 0.309 < 0.5
+    slope = Slope(angle)
+    n = np.tile(slope.normal(np.zeros(2)), (4, 1))
+    dfb = DFB_GRAVITY.copy()
+    res = ImpulseSolver(mu, 0.0).solve(H_BOX, J_BOX, n, np.zeros(6), dfb)
+    np.testing.assert_allclose(res.v_plus, 0.0, atol=1e-9)
+    ratio = np.linalg.norm(res.impulse_C[:, :2].sum(0)) / res.impulse_C[:, 2].sum()
+    assert ratio == pytest.approx(np.tan(angle), rel=1e-6)
+    res = ImpulseSolver(0.2, 0.0).solve(H_BOX, J_BOX, n, np.zeros(6), dfb)  # mu < tan: slides
+    downhill = -np.array([np.cos(angle), 0.0, np.sin(angle)])
+    assert res.v_plus[:3] @ downhill > 0.0
+
+
+def test_no_points_and_no_load():
+    """No active points: v_+ = v + H^-1 dfb; zero load: zero impulse."""
+    v = np.array([0.1, 0, 0, 0, 0, 0.2])
+    res = solve_impulse(H_BOX, np.zeros((0, 3, 6)), np.zeros((0, 3)), v, DFB_GRAVITY, 0.5, 0.0)
+    np.testing.assert_allclose(res.v_plus, v + np.linalg.solve(H_BOX, DFB_GRAVITY), atol=1e-15)
+    assert res.method == "none" and res.impulse_W.shape == (0, 3)
+    res = ImpulseSolver(0.5, 0.0, stick_shortcut=False).solve(
+        H_BOX, J_BOX, UP, np.zeros(6), np.zeros(6)
+    )
+    np.testing.assert_array_equal(res.impulse_W, 0.0)
+
+
+def test_penetration_bias_and_target():
+    """bias = beta (depth - slop)/h for depth > slop; target = max(lambda approach, bias)."""
+    phi = np.array([0.01, -0.00005, -0.002])
+    b = penetration_bias(phi, 0.001, beta=0.1, slop=1e-4)
+    np.testing.assert_allclose(b, [0.0, 0.0, 0.1 * 0.0019 / 0.001], rtol=1e-12)
+    t = normal_target(np.array([-1.0, 0.5, -0.01]), 0.5, b)
+    np.testing.assert_allclose(t, [0.5, 0.0, 0.19], rtol=1e-12)
+
+
+def test_contact_frames_and_geometry():
+    """Local frames are right-handed orthonormal with n third; spheres touch at center - r n."""
+    rng = np.random.default_rng(5)
+    n = rng.normal(size=(20, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    n[0] = [1.0, 0.0, 0.0]
+    R = contact_frames(n)
+    np.testing.assert_allclose(R.transpose(0, 2, 1) @ R, np.tile(np.eye(3), (20, 1, 1)), atol=1e-14)
+    np.testing.assert_allclose(np.linalg.det(R), 1.0, atol=1e-14)
+    np.testing.assert_array_equal(R[:, :, 2], n)
+    np.testing.assert_array_equal(contact_frames(UP), np.tile(np.eye(3), (4, 1, 1)))
+    phi, n_W, p = contact_geometry(Flat(0.1), [[0, 0, 0.15], [1, 0, 0.05]], [0.02, 0.0])
+    np.testing.assert_allclose(phi, [0.03, -0.05], atol=1e-15)
+    np.testing.assert_allclose(p, [[0, 0, 0.13], [1, 0, 0.05]], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        (dict(friction=-0.1), ValueError, "friction"),
+        (dict(friction=float("nan")), ValueError, "friction"),
+        (dict(restitution=1.5), ValueError, "restitution"),
+        (dict(restitution=-0.01), ValueError, "restitution"),
+        (dict(restitution="0"), TypeError, "restitution"),
+        (dict(max_iterations=0), ValueError, "max_iterations"),
+    ],
+)
+def test_bad_solver_arguments(kwargs, exc, match):
+    """Bad friction, restitution or solver settings raise naming the argument."""
+    args = dict(friction=0.5, restitution=0.0) | kwargs
+    with pytest.raises(exc, match=match):
+        ImpulseSolver(**args)
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(H=-H_BOX), "positive definite"),
+        (dict(H=H_BOX[:5, :5]), "J must have shape"),
+        (dict(J=J_BOX[:, :2]), "J must have shape"),
+        (dict(n=UP * 2.0), "unit"),
+        (dict(v=np.full(6, np.nan)), "v_minus must be finite"),
+        (dict(dfb=np.zeros(5)), "dfb must have shape"),
+        (dict(bias=-np.ones(4)), "bias"),
+    ],
+)
+def test_bad_problem_inputs(change, match):
+    """Malformed problem data raise ValueError naming the argument."""
+    args = dict(H=H_BOX, J=J_BOX, n=UP, v=np.zeros(6), dfb=DFB_GRAVITY, bias=None) | change
+    with pytest.raises(ValueError, match=match):
+        ImpulseSolver(0.5, 0.0).solve(
+            args["H"], args["J"], args["n"], args["v"], args["dfb"], args["bias"]
+        )
+
+
+def test_solver_failure_names_reason():
+    """A solve Clarabel cannot finish raises RuntimeError with its status (no silent result)."""
+    v = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # sliding: needs the interior-point solver
+    with pytest.raises(RuntimeError, match="Clarabel status MaxIterations"):
+        ImpulseSolver(0.3, 0.0, max_iterations=1).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    # two walls pinching the box, both penetrated: separating from both is impossible
+    pts = np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]])
+    walls = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    with pytest.raises(RuntimeError, match="Clarabel status .*Infeasible"):
+        ImpulseSolver(0.3, 0.0).solve(
+            H_BOX, box_jacobians(pts), walls, np.zeros(6), np.zeros(6), np.array([0.1, 0.1])
+        )

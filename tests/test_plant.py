@@ -1,0 +1,499 @@
+"""ImpulsePlant (issue 3): closed-form contact behaviour of the box and the biped, ports, faults."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, VectorLogSink
+
+from biped_drake import contact, model_path
+from biped_drake.plant import ImpulsePlant
+from biped_drake.robot import RobotModel
+from biped_drake.terrain import Flat, Slope
+
+h = 2.0**-10  # [s], exact in binary (DESIGN, drake#15021)
+G = 9.81  # [m/s^2]
+HALF_HEIGHT = 0.025  # [m] models/box.urdf: the COM is 0.025 m above the sole
+
+
+@pytest.fixture(scope="module")
+def box():
+    return RobotModel.from_file(model_path("box.urdf"))
+
+
+@pytest.fixture(scope="module")
+def biped():
+    return RobotModel.from_file(model_path("biped20.urdf"))
+
+
+def simulate(plant, x0, v0, T, torque=None, pd=None):
+    """Run plant (optionally with constant torque or a joint PD hold) for T s; return logs.
+
+    Returns (t (K,), x (K, 12+N), v (K, 6+N), impulses (K, 3m), active (K, m)), sampled each
+    step; entry k is the state after k updates (t = k h).
+    """
+    robot = plant.robot
+    builder = DiagramBuilder()
+    builder.AddSystem(plant)
+    N = robot.num_joints
+    if pd is not None:
+        kp, kd, theta_ref = pd
+        D = np.zeros((N, 18 + 2 * N))
+        D[:, 12 : 12 + N] = -kp * np.eye(N)
+        D[:, 18 + N :] = -kd * np.eye(N)
+        ctrl = builder.AddSystem(AffineSystem(D=D, y0=kp * np.asarray(theta_ref)))
+        builder.Connect(plant.GetOutputPort("state"), ctrl.get_input_port())
+        builder.Connect(ctrl.get_output_port(), plant.get_input_port())
+    elif torque is not None:
+        src = builder.AddSystem(ConstantVectorSource(np.asarray(torque, dtype=float)))
+        builder.Connect(src.get_output_port(), plant.get_input_port())
+    logs = {}
+    for name in ("state", "contact_impulses", "contact_active"):
+        port = plant.GetOutputPort(name)
+        logs[name] = builder.AddSystem(VectorLogSink(port.size(), h))
+        builder.Connect(port, logs[name].get_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    context = sim.get_mutable_context()
+    plant.set_state(plant.GetMyMutableContextFromRoot(context), x0, v0)
+    sim.AdvanceTo(T)
+    data = {k: s.FindLog(context).data().T for k, s in logs.items()}
+    t = logs["state"].FindLog(context).sample_times()
+    s = data["state"]
+    nx = 12 + N
+    return t, s[:, :nx], s[:, nx:], data["contact_impulses"], data["contact_active"]
+
+
+def lowest_point(robot, x):
+    """The height [m] of the robot's lowest contact point at configuration x."""
+    return robot.contact_points_W(robot.kinematics(x))[:, 2].min()
+
+
+def standing_x0(robot, clearance=0.0):
+    """The neutral configuration lifted so the lowest contact point is at `clearance` [m]."""
+    x = robot.neutral_configuration()
+    return robot.neutral_configuration(p_B=(0.0, 0.0, clearance - lowest_point(robot, x)))
+
+
+def test_log_is_one_sample_per_step(box):
+    """Log sample k is the state after k updates (free fall: z_k = z_0 - g h^2 k (k-1) / 2)."""
+    plant = ImpulsePlant(box, time_step=h)
+    t, x, v, _, _ = simulate(plant, standing_x0(box, 1.0), np.zeros(6), 20 * h)
+    k = np.arange(len(t))
+    np.testing.assert_allclose(t, k * h, atol=1e-15)
+    # explicit Euler (Eq 45 uses v(t)): rounding of O(1) numbers only
+    np.testing.assert_allclose(x[:, 2], x[0, 2] - G * h * h * k * (k - 1) / 2, atol=1e-13)
+    np.testing.assert_allclose(v[:, 2], -G * h * k, atol=1e-13)
+
+
+def test_plastic_drop_box_comes_to_rest(box):
+    """lambda = 0: the box stops on impact, penetration stays below 2 h V + slop and decays."""
+    drop = 0.1  # [m]
+    plant = ImpulsePlant(box, time_step=h, restitution=0.0)
+    t, x, v, imp, act = simulate(plant, standing_x0(box, drop), np.zeros(6), 1.5)
+    V = math.sqrt(2 * G * drop)
+    depth = -(x[:, 2] - HALF_HEIGHT)
+    # Eq 45 moves positions with the pre-impulse velocity: at most two steps of approach
+    assert depth.max() <= 2 * h * V + plant.slop
+    late = t >= 0.5
+    assert depth[late].max() <= plant.slop  # corrected down to the slop ...
+    assert depth[t >= 1.0].max() <= depth[late & (t < 1.0)].max() + 1e-12  # ... not growing
+    assert np.abs(v[late]).max() < 1e-9  # at rest (plastic: no bounce)
+    assert x[t >= 0.2, 2].max() <= HALF_HEIGHT  # the correction never lifts it off
+    # resting: the 4 bottom corners active, their impulses carry the weight m g h
+    np.testing.assert_array_equal(act[-1].reshape(-1), box.contact_p_L[:, 2] < 0)
+    assert imp[-1].reshape(-1, 3)[:, 2].sum() == pytest.approx(box.total_mass * G * h, rel=1e-9)
+
+
+def _first_apex(t, z):
+    """Height of the first maximum of z after its first minimum (the bounce)."""
+    k0 = int(np.argmin(z[: int(0.3 / h)]))
+    return float(z[k0:].max())
+
+
+def test_elastic_bounce_returns_to_drop_height(box):
+    """lambda = 1: the box bounces back to its drop height (the discrete bounce is symmetric)."""
+    drop = 0.1
+    plant = ImpulsePlant(box, time_step=h, restitution=1.0)
+    t, x, _, _, _ = simulate(plant, standing_x0(box, drop), np.zeros(6), 0.45)
+    apex = _first_apex(t, x[:, 2] - HALF_HEIGHT)
+    # the impact reverses v exactly (gravity of the impact step included) and explicit
+    # Euler is time-symmetric about the apex: exact up to solver accuracy (~1e-8 m/s)
+    assert apex == pytest.approx(drop, abs=1e-8)
+
+
+def test_half_restitution_gives_quarter_height_first_order_in_h(box):
+    """lambda = 0.5: apex -> lambda^2 drop, error below 2 h V and halving with h (first order)."""
+    drop, lam = 0.1, 0.5
+    V = math.sqrt(2 * G * drop)
+    errors = []
+    for step in (h, h / 2):
+        plant = ImpulsePlant(box, time_step=step, restitution=lam)
+        t, x, _, _, _ = simulate_with_step(plant, standing_x0(box, drop), 0.4, step)
+        apex = _first_apex(t, x[:, 2] - HALF_HEIGHT)
+        errors.append(abs(apex - lam * lam * drop))
+        assert errors[-1] <= 2 * step * V  # the impact resolves within two steps of approach
+    assert 1.5 < errors[0] / errors[1] < 3.0  # first order in h (measured ratio ~2.5)
+
+
+def simulate_with_step(plant, x0, T, step):
+    """Like `simulate` for a plant with its own time step (no torque input)."""
+    builder = DiagramBuilder()
+    builder.AddSystem(plant)
+    port = plant.GetOutputPort("state")
+    log = builder.AddSystem(VectorLogSink(port.size(), step))
+    builder.Connect(port, log.get_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    context = sim.get_mutable_context()
+    plant.set_state(plant.GetMyMutableContextFromRoot(context), x0, np.zeros(6))
+    sim.AdvanceTo(T)
+    s = log.FindLog(context).data().T
+    return log.FindLog(context).sample_times(), s[:, :12], s[:, 12:], None, None
+
+
+@pytest.mark.parametrize("ratio, bound", [(1.0, 1e-4), (1.3, 1e-9)])
+def test_incline_sticks_when_mu_at_least_tan(box, ratio, bound):
+    """Tilted gravity (incline theta): the resting box does not move when mu >= tan(theta).
+
+    mu > tan: the all-sticking solution is exact (v = 0 to rounding). mu = tan exactly is
+    degenerate (friction saturated, the cone's boundary): the interior-point solution there
+    slips by its tolerance, ~5e-7 m/s, and the resulting micro-hops creep ~1e-5 m in 1 s,
+    while mu only 1 % below tan slides 1.4e-2 m; the bound 1e-4 m separates the two.
+    """
+    theta = 0.3
+    gravity = G * np.array([math.sin(theta), 0.0, -math.cos(theta)])
+    plant = ImpulsePlant(box, time_step=h, friction=ratio * math.tan(theta), gravity=gravity)
+    x0 = standing_x0(box)
+    _, x, v, _, _ = simulate(plant, x0, np.zeros(6), 1.0)
+    assert np.abs(x[:, :2] - x0[:2]).max() < bound
+    assert np.abs(x[:, 2] - x0[2]).max() <= plant.slop  # micro-hops settle within the slop
+    if ratio > 1.0:
+        assert np.abs(v).max() < 1e-9
+
+
+def test_incline_slides_with_coulomb_acceleration(box):
+    """mu < tan(theta): the box slides with a = g (sin - mu cos), judged by a fit of x(t)."""
+    theta, mu = 0.3, 0.2
+    gravity = G * np.array([math.sin(theta), 0.0, -math.cos(theta)])
+    plant = ImpulsePlant(box, time_step=h, friction=mu, gravity=gravity)
+    t, x, _, _, _ = simulate(plant, standing_x0(box), np.zeros(6), 1.0)
+    a_fit = 2.0 * np.polyfit(t, x[:, 0], 2)[0]
+    a = G * (math.sin(theta) - mu * math.cos(theta))
+    # the velocity-level cone makes the slide a train of tiny hops (lift ~(mu v)^2/2g);
+    # their average reproduces Coulomb friction (measured 0.07 %); 0.5 % bounds it
+    assert a_fit == pytest.approx(a, rel=5e-3)
+
+
+@pytest.mark.parametrize("mu, v0", [(0.5, 1.0), (0.3, 0.5)])
+def test_sliding_block_stops_after_coulomb_distance(box, mu, v0):
+    """A box launched at v0 stops after v0^2/(2 mu g), at time v0/(mu g), and stays stopped."""
+    plant = ImpulsePlant(box, time_step=h, friction=mu)
+    t, x, v, _, _ = simulate(plant, standing_x0(box), np.array([v0, 0, 0, 0, 0, 0]), 0.6)
+    d = x[-1, 0] - x[0, 0]
+    # hops of the velocity-level cone: measured errors 0.5 % (distance), 0.2 % (time)
+    assert d == pytest.approx(v0**2 / (2 * mu * G), rel=1.5e-2)
+    stopped = np.abs(v[:, 0]) < 1e-9
+    k_stop = int(np.argmax(stopped))
+    assert np.all(stopped[k_stop:])
+    assert t[k_stop] == pytest.approx(v0 / (mu * G), abs=0.01 * v0 / (mu * G) + 2 * h)
+    lift = x[:, 2].max() - HALF_HEIGHT
+    assert 0.0 < lift <= 1.05 * (mu * v0) ** 2 / (2 * G)  # the gliding bound of the issue
+
+
+def _momentum(robot, x, v):
+    """Total linear momentum P and angular momentum about the world origin L (W)."""
+    H = robot.mass_matrix(x)
+    P = H[:3] @ v
+    return P, H[3:6] @ v + np.cross(x[:3], P)  # base rows: P and L about the base origin
+
+
+def test_free_flight_conserves_momentum_first_order(box, biped):
+    """Zero gravity, no contact: momentum drifts only at first order (halves with h).
+
+    Eq 48 keeps H(x_k) (v_k+1 - v_k) = -h b_k, so P = H[:3] v changes by (H_k+1 - H_k) v per
+    step, O(h^2): a first-order drift, zero for the box (its H is constant in its base
+    rows, the COM being the base origin), where P is exact to rounding.
+    """
+    rng = np.random.default_rng(7)
+    x0 = biped.neutral_configuration(
+        p_B=(0.0, 0.0, 5.0), theta=rng.uniform(-0.5, 0.5, biped.num_joints)
+    )
+    v0 = rng.normal(size=biped.num_velocities) * 0.5
+    box_v0 = np.array([0.3, -0.2, 0.1, 2.0, 1.0, 3.0])
+    drift_P, drift_L, drift_box = [], [], []
+    for step in (h, h / 2):
+        for robot, x_init, v_init in ((biped, x0, v0), (box, standing_x0(box, 5.0), box_v0)):
+            plant = ImpulsePlant(robot, time_step=step, gravity=(0.0, 0.0, 0.0))
+            sim = Simulator(plant)
+            plant.set_state(sim.get_mutable_context(), x_init, v_init)
+            sim.AdvanceTo(0.5)
+            x1, v1 = plant.get_state(sim.get_context())
+            P0, L0 = _momentum(robot, x_init, v_init)
+            P1, L1 = _momentum(robot, x1, v1)
+            A = x1[3:12].reshape(3, 3)
+            assert np.abs(A.T @ A - np.eye(3)).max() < 1e-14  # Eq 49 + re-orthonormalization
+            if robot is box:
+                np.testing.assert_allclose(P1, P0, atol=1e-13)  # rounding of O(1) sums
+                drift_box.append(np.linalg.norm(L1 - L0))
+            else:
+                drift_P.append(np.linalg.norm(P1 - P0))
+                drift_L.append(np.linalg.norm(L1 - L0))
+    for drift in (drift_P, drift_L, drift_box):
+        assert 1.8 < drift[0] / drift[1] < 2.2, drift  # explicit Euler: first order
+    assert drift_P[0] < 1e-3 * np.linalg.norm(P0)  # and small at h = 2^-10 s
+
+
+def _rotor_box(tmp_path, rotor_mass=0.1):
+    """A box (models/box.urdf) carrying a light rotor on a vertical joint at its center."""
+    text = f"""<?xml version="1.0"?>
+<robot name="rotor_box">
+  <link name="box">
+    <inertial><mass value="1.0"/>
+      <inertia ixx="0.00104166666666667" ixy="0" ixz="0" iyy="0.00354166666666667" iyz="0"
+               izz="0.00416666666666667"/></inertial>
+    <collision><geometry><box size="0.2 0.1 0.05"/></geometry></collision>
+  </link>
+  <link name="rotor">
+    <inertial><mass value="{rotor_mass}"/>
+      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="2e-4"/></inertial>
+  </link>
+  <joint name="spin" type="revolute">
+    <parent link="box"/><child link="rotor"/><axis xyz="0 0 1"/>
+    <limit lower="-1e6" upper="1e6" effort="100" velocity="1e6"/>
+  </joint>
+</robot>
+"""
+    path = tmp_path / "rotor_box.urdf"
+    path.write_text(text)
+    return RobotModel.from_file(path)
+
+
+@pytest.mark.parametrize("factor, sticks", [(0.9, True), (1.1, False)])
+def test_twisting_moment_on_four_corners(tmp_path, factor, sticks):
+    """A rotor's reaction yaw moment tau on the resting box sticks iff tau < mu m g r."""
+    robot = _rotor_box(tmp_path)
+    mu = 0.5
+    r = math.hypot(0.1, 0.05)  # corner distance from the center [m]
+    tau = factor * mu * robot.total_mass * G * r
+    plant = ImpulsePlant(robot, time_step=h, friction=mu)
+    _, x, v, _, _ = simulate(plant, standing_x0(robot), np.zeros(7), 0.25, torque=[tau])
+    yaw_rate = v[:, 5]
+    assert v[-1, 6] > 0.0  # the rotor spins up: the moment is applied
+    if sticks:
+        assert np.abs(yaw_rate).max() < 1e-9
+    else:
+        # the friction moment mu m g r resists: net -(factor - 1) mu m g r on the box
+        assert yaw_rate[-1] < -1e-3
+
+
+def test_kkt_residuals_of_plant_steps(box):
+    """A sliding, tumbling box: every plant step satisfies Eqs 66, 79-84 (recomputed here)."""
+    mu, lam = 0.4, 0.3
+    plant = ImpulsePlant(box, time_step=h, friction=mu, restitution=lam)
+    sim = Simulator(plant)
+    context = sim.get_mutable_context()
+    x = standing_x0(box, 0.002)
+    plant.set_state(context, x, np.array([0.8, 0.1, -0.3, 0.5, -1.5, 2.0]))
+    checked = 0
+    for k in range(400):
+        x, v = plant.get_state(context)
+        sim.AdvanceTo((k + 1) * h)
+        x1, v1 = plant.get_state(context)
+        impulses = plant.GetOutputPort("contact_impulses").Eval(context).reshape(-1, 3)
+        active = plant.GetOutputPort("contact_active").Eval(context) > 0.5
+        kin = box.kinematics(x)
+        phi, n_W, p_WC = contact.contact_geometry(Flat(), box.contact_points_W(kin), 0.0)
+        np.testing.assert_array_equal(active, phi <= 0.0)
+        if not active.any():
+            continue
+        H = box.mass_matrix(x, kin)
+        dfb = -h * box.bias(x, v, kin)
+        J = box.point_jacobians(kin, box.contact_links[active], p_WC[active])
+        bias = contact.penetration_bias(phi[active], h, plant.stabilization, plant.slop)
+        res = contact.kkt_residuals(J, n_W[active], v, v1, impulses[active], mu, lam, bias, H, dfb)
+        V, P = max(1.0, np.abs(v).max()), max(1e-3, np.abs(impulses).max())
+        # interior-point accuracy: 1e-8 on the scaled problem; 1e-6 relative leaves margin
+        assert res["eq66"] < 1e-12, res
+        for key in ("eq79", "eq82"):
+            assert res[key] <= 1e-6 * P, (k, key, res)
+        for key in ("eq80", "eq81", "eq84"):
+            assert res[key] <= 1e-6 * P * V, (k, key, res)
+        assert res["eq83"] <= 1e-6 * V, (k, res)
+        checked += 1
+    print("kkt checked", checked)
+    assert checked > 100
+
+
+def test_foot_wrench_of_resting_box(box):
+    """At rest the foot wrench is the weight: f = (0, 0, m g), zero moment about the sole center."""
+    plant = ImpulsePlant(box, time_step=h)
+    sim = Simulator(plant)
+    context = sim.get_mutable_context()
+    plant.set_state(context, standing_x0(box), np.zeros(6))
+    sim.AdvanceTo(0.1)
+    w = plant.GetOutputPort("foot_wrenches").Eval(context)
+    np.testing.assert_allclose(w[:3], [0.0, 0.0, box.total_mass * G], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(w[3:], 0.0, atol=1e-9)
+    imp = plant.GetOutputPort("contact_impulses").Eval(context).reshape(-1, 3)
+    np.testing.assert_allclose(imp.sum(0) / h, w[:3], rtol=1e-12)
+
+
+def test_biped_plastic_drop_with_pd_hold_settles(biped):
+    """The biped dropped 2 cm under a joint PD hold lands, settles, and carries m g on its feet.
+
+    Gains: explicit Euler needs Kd h / I < 2 for the lightest joint inertia (shoulder yaw,
+    I = 1.3e-3 kg m^2): Kd = 1 N m s/rad, Kp = 150 N m/rad (damping ratio > 1 there).
+    """
+    N = biped.num_joints
+    plant = ImpulsePlant(biped, time_step=h)
+    x0 = standing_x0(biped, 0.02)
+    t, x, v, imp, act = simulate(plant, x0, np.zeros(6 + N), 1.0, pd=(150.0, 1.0, np.zeros(N)))
+    depth = -np.array([lowest_point(biped, xi) for xi in x[::8]])
+    V = math.sqrt(2 * G * 0.02)
+    assert depth.max() <= 2 * h * V + plant.slop
+    late = t[::8] >= 0.6
+    assert depth[late].max() <= plant.slop + 1e-9  # corrected down to the slop (+ rounding)
+    assert depth[t[::8] >= 0.8].max() <= depth[late & (t[::8] < 0.8)].max() + 1e-12
+    assert np.abs(v[-20:]).max() < 1e-3  # at rest (damped PD, plastic contact)
+    fz = imp[-200:].reshape(200, -1, 3)[:, :, 2].sum(1).mean() / h
+    assert fz == pytest.approx(biped.total_mass * G, rel=1e-3)
+    feet = act[-1].reshape(-1)
+    np.testing.assert_array_equal(feet, biped.contact_p_L[:, 2] < -1e-9)  # 8 sole corners
+
+
+def test_biped_foot_wrenches_sum_to_impulses(biped):
+    """A foot's wrench is its points' impulses / h and their moments about the sole center."""
+    N = biped.num_joints
+    plant = ImpulsePlant(biped, time_step=h)
+    builder = DiagramBuilder()
+    builder.AddSystem(plant)
+    src = builder.AddSystem(ConstantVectorSource(np.zeros(N)))
+    builder.Connect(src.get_output_port(), plant.get_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    context = sim.get_mutable_context()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    plant.set_state(pc, standing_x0(biped), np.zeros(6 + N))
+    sim.AdvanceTo(0.05)
+    x, _ = plant.get_state(pc)
+    sim.AdvanceTo(0.05 + h)
+    kin = biped.kinematics(x)
+    imp = plant.GetOutputPort("contact_impulses").Eval(pc).reshape(-1, 3)
+    W = plant.GetOutputPort("foot_wrenches").Eval(pc).reshape(-1, 6)
+    p = biped.contact_points_W(kin)
+    for k, foot in enumerate(biped.feet):
+        on = biped.contact_links == foot.link
+        _, center = biped.foot_pose(kin, foot)
+        np.testing.assert_allclose(W[k, :3], imp[on].sum(0) / h, rtol=1e-12, atol=1e-12)
+        moment = np.cross(p[on] - center, imp[on]).sum(0) / h
+        np.testing.assert_allclose(W[k, 3:], moment, rtol=1e-12, atol=1e-12)
+    assert W[:, 2].sum() > 0.5 * biped.total_mass * G  # both feet loaded
+
+
+def test_slope_terrain_box_slides_down(box):
+    """On a Slope terrain with mu < tan, the box accelerates down the local incline."""
+    theta, mu = 0.3, 0.1
+    slope = Slope(theta)
+    plant = ImpulsePlant(box, time_step=h, terrain=slope, friction=mu)
+    # the box rests flush on the incline: rotate it by -theta about y (x uphill)
+    c, s = math.cos(theta), math.sin(theta)
+    A = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+    n = slope.normal(np.zeros(2))
+    p_B = HALF_HEIGHT * n
+    x0 = np.concatenate([p_B, A.ravel()])
+    np.testing.assert_allclose(A @ [0, 0, 1.0], n, atol=1e-15)
+    t, x, _, _, _ = simulate(plant, x0, np.zeros(6), 0.5)
+    down = -np.array([c, 0.0, s])
+    a_fit = 2.0 * np.polyfit(t, (x[:, :3] - p_B) @ down, 2)[0]
+    assert a_fit == pytest.approx(G * (s - mu * c), rel=5e-3)
+
+
+def test_no_direct_feedthrough(biped):
+    """No output depends on the input directly (outputs copy state)."""
+    plant = ImpulsePlant(biped, time_step=h)
+    assert not plant.HasAnyDirectFeedthrough()
+    for i in range(plant.num_input_ports()):
+        for o in range(plant.num_output_ports()):
+            assert not plant.HasDirectFeedthrough(i, o)
+    names = [plant.get_output_port(o).get_name() for o in range(plant.num_output_ports())]
+    assert names == ["state", "foot_wrenches", "contact_impulses", "contact_active"]
+    assert plant.get_input_port().get_name() == "joint_torque"
+    assert plant.get_input_port().size() == biped.num_joints
+    sizes = [plant.get_output_port(o).size() for o in range(4)]
+    m = plant.num_contact_points
+    assert sizes == [18 + 2 * biped.num_joints, 6 * len(biped.feet), 3 * m, m]
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        (dict(restitution=1.01), ValueError, "restitution"),
+        (dict(restitution=-0.5), ValueError, "restitution"),
+        (dict(friction=-0.1), ValueError, "friction"),
+        (dict(time_step=0.0), ValueError, "time_step"),
+        (dict(time_step=-1e-3), ValueError, "time_step"),
+        (dict(time_step=float("nan")), ValueError, "time_step"),
+        (dict(time_step="1e-3"), TypeError, "time_step"),
+        (dict(gravity=(0.0, 0.0)), ValueError, "gravity"),
+        (dict(terrain="flat"), TypeError, "terrain"),
+        (dict(stabilization=0.5), ValueError, "stabilization"),
+    ],
+)
+def test_bad_arguments(box, kwargs, exc, match):
+    """Bad plant arguments raise a clear exception naming the argument."""
+    with pytest.raises(exc, match=match):
+        ImpulsePlant(box, **kwargs)
+
+
+def test_nan_torque_input_raises(biped):
+    """A non-finite joint torque stops the simulation with an error naming the input and joint."""
+    N = biped.num_joints
+    torque = np.zeros(N)
+    torque[3] = np.nan
+    plant = ImpulsePlant(biped, time_step=h)
+    with pytest.raises(Exception, match=r"non-finite joint_torque at t = .*r_knee"):
+        simulate(plant, standing_x0(biped), np.zeros(6 + N), 10 * h, torque=torque)
+
+
+def test_nan_state_raises(box):
+    """set_state rejects non-finite or non-rotation states; a NaN state in a context is caught."""
+    plant = ImpulsePlant(box, time_step=h)
+    context = plant.CreateDefaultContext()
+    x = standing_x0(box)
+    with pytest.raises(ValueError, match="v must be finite"):
+        plant.set_state(context, x, np.full(6, np.inf))
+    bad = x.copy()
+    bad[3] = 2.0
+    with pytest.raises(ValueError, match="rotation"):
+        plant.set_state(context, bad, np.zeros(6))
+    state = context.get_mutable_discrete_state(0)
+    state.SetAtIndex(13, np.nan)  # v_B y
+    sim = Simulator(plant, context)
+    with pytest.raises(Exception, match=r"non-finite state at t = 0 s \(entries \[13\]"):
+        sim.AdvanceTo(h)
+
+
+def test_contact_solver_failure_raises_with_time(box):
+    """A contact solve that fails raises RuntimeError with the time and Clarabel's status."""
+    plant = ImpulsePlant(box, time_step=h, friction=0.3, max_iterations=1)
+    sim = Simulator(plant)
+    plant.set_state(sim.get_mutable_context(), standing_x0(box), np.array([1.0, 0, 0, 0, 0, 0]))
+    with pytest.raises(RuntimeError, match=r"contact solve failed at t = 0 s.*MaxIterations"):
+        sim.AdvanceTo(h)
+
+
+def test_unconnected_torque_is_zero(biped):
+    """An unconnected joint_torque input means zero torque (like MultibodyPlant's actuation)."""
+    N = biped.num_joints
+    x0 = standing_x0(biped, 1.0)
+    rng = np.random.default_rng(8)
+    v0 = rng.normal(size=6 + N) * 0.1
+    free = ImpulsePlant(biped, time_step=h)
+    sim = Simulator(free)
+    free.set_state(sim.get_mutable_context(), x0, v0)
+    sim.AdvanceTo(5 * h)
+    _, _, v_free, _, _ = simulate(ImpulsePlant(biped, time_step=h), x0, v0, 5 * h, np.zeros(N))
+    np.testing.assert_array_equal(free.get_state(sim.get_context())[1], v_free[-1])

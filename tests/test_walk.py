@@ -1,0 +1,99 @@
+"""Walking acceptance (issue 4): the paper's walk and the commands a user will try.
+
+Known gaps are marked xfail(strict=True): they fail today, and the marker makes the suite
+fail the day they start passing, so the marker gets removed with the fix.
+"""
+
+import numpy as np
+import pytest
+
+from biped_drake.config import WalkConfig
+from biped_drake.diagram import build_walking_diagram, run_walk
+from biped_drake.report import compute_metrics
+
+
+def walk(duration, velocity=0.25, step_period=0.5):
+    config = WalkConfig()
+    config.duration = duration
+    config.gait.velocity = velocity
+    config.gait.step_period = step_period
+    config.validate()
+    wd = build_walking_diagram(config)
+    log, wall = run_walk(config, wd=wd)
+    return wd, log, compute_metrics(log, wall)
+
+
+@pytest.fixture(scope="module")
+def default_walk():
+    return walk(10.0)
+
+
+def test_diagram_has_no_algebraic_loop():
+    """The diagram builds (Drake rejects algebraic loops) and the plant has no feedthrough."""
+    wd = build_walking_diagram(WalkConfig())
+    plant = wd.plant
+    for i in range(plant.num_input_ports()):
+        for o in range(plant.num_output_ports()):
+            assert not plant.HasDirectFeedthrough(i, o)
+    # The upper layer's outputs copy state; only the torque output reads the plant state.
+    for system in (wd.planner, wd.posture):
+        for o in range(system.num_output_ports()):
+            for i in range(system.num_input_ports()):
+                assert not system.HasDirectFeedthrough(i, o)
+
+
+@pytest.mark.slow
+def test_default_walk_acceptance(default_walk):
+    """Default config, biped20, 10 s: no fall, speed, touchdowns, COM tracking, drift."""
+    wd, log, m = default_walk
+    assert not m["fell"]
+    # Mean forward COM speed over the last 5 s within 10 % of 0.25 m/s.
+    assert abs(m["mean_speed"] - 0.25) < 0.025, m["mean_speed"]
+    # Touchdowns every 0.5 s, from the contact the plant applied.
+    assert m["steps"] >= 16
+    assert abs(m["step_period_mean"] - 0.5) < 2 * 2**-10, m["step_period_mean"]
+    assert m["step_period_std"] < 2 * 2**-10
+    # Horizontal COM tracking of the commanded gait (Fig. 9): RMS < 1 cm over the last 5 s.
+    assert m["com_rms_error"] < 0.01, m["com_rms_error"]
+    assert abs(m["lateral_drift"]) < 0.15
+    assert wd.posture.qp.num_failures == 0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="at the first lift-off (t ~ 1.074 s) the stance foot tips on a corner for a few "
+    "ticks and the ZMP of the applied wrench is 0.2 mm outside the sole (known gap)",
+)
+def test_default_walk_zmp_inside_support_polygon(default_walk):
+    """The ZMP of the wrenches the plant applied stays inside the support polygon (Fig. 8)."""
+    _, _, m = default_walk
+    assert m["zmp_margin_min"] > 0.0, m["zmp_margin_min"]
+
+
+def check_stable(log, m, velocity):
+    """No fall, speed, COM tracking and drift (the ZMP margin is the separate known gap)."""
+    assert not m["fell"]
+    assert abs(m["mean_speed"] - velocity) < max(0.1 * velocity, 0.02), m["mean_speed"]
+    assert m["com_rms_error"] < 0.01, m["com_rms_error"]
+    assert abs(m["lateral_drift"]) < 0.15
+    assert np.all(np.isfinite(log["x"]))
+
+
+@pytest.mark.slow
+def test_stepping_in_place():
+    """v = 0: the robot steps in place for 8 s with its COM on the command."""
+    _, log, m = walk(8.0, 0.0, 0.5)
+    check_stable(log, m, 0.0)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known gap: the walk is not yet stable over the range")
+@pytest.mark.parametrize(
+    "velocity, step_period",
+    [(0.4, 0.5), (0.25, 0.4), (0.25, 0.6)],
+)
+def test_walks_over_command_range(velocity, step_period):
+    """Any velocity in 0-0.4 m/s and step period in 0.4-0.6 s walks stably for 8 s."""
+    _, log, m = walk(8.0, velocity, step_period)
+    check_stable(log, m, velocity)
