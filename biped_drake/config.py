@@ -228,7 +228,7 @@ class WalkConfig:
     model: str = "biped20.urdf"  # shipped model name (biped_drake.model_path) or a file path
     duration: float = 10.0  # [s] simulated time
     time_step: float = 2.0**-10  # [s] plant step; exact in binary (DESIGN, drake#15021)
-    control_ticks: int = 1  # control period = control_ticks * time_step
+    control_ticks: int = 4  # upper-layer control period = control_ticks * time_step (~3.9 ms)
     gait: GaitConfig = field(default_factory=GaitConfig)
     posture: PostureConfig = field(default_factory=PostureConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)

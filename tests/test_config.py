@@ -29,7 +29,7 @@ def test_defaults_are_the_papers_values():
     assert c.gait.start_time == 1.0  # initial COM movement in [0, 1] s
     assert c.model == "biped20.urdf"
     assert c.time_step == 2.0**-10
-    assert c.control_period == c.time_step  # control_ticks = 1
+    assert c.control_period == 4 * c.time_step  # control_ticks = 4 (upper layer at ~3.9 ms)
     assert c.plant == "impulse" and c.meshcat is False
 
 
