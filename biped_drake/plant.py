@@ -54,15 +54,23 @@ def _positive_step(time_step) -> float:
     return h
 
 
-def _rodrigues(w: np.ndarray, eye3: np.ndarray) -> np.ndarray:
+def _rodrigues(w: np.ndarray) -> np.ndarray:
     """Return T(w) (3,3) of Eq 49: the rotation by psi = |w| [rad] about r = w / |w|."""
-    psi = math.sqrt(float(w @ w))
+    wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
+    psi = math.sqrt(wx * wx + wy * wy + wz * wz)
     if psi < 1e-300:
-        return eye3.copy()
-    r = w / psi
+        return np.eye(3)
+    x, y, z = wx / psi, wy / psi, wz / psi
     c, s = math.cos(psi), math.sin(psi)
-    K = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-    return c * eye3 + (1.0 - c) * np.outer(r, r) + s * K
+    k = 1.0 - c
+    # c I + (1 - c) r r^T + s [r x], entry by entry (scalar math is cheaper than numpy here)
+    return np.array(
+        [
+            [c + k * x * x, k * x * y - s * z, k * x * z + s * y],
+            [k * x * y + s * z, c + k * y * y, k * y * z - s * x],
+            [k * x * z - s * y, k * y * z + s * x, c + k * z * z],
+        ]
+    )
 
 
 class ImpulsePlant(LeafSystem):
@@ -123,6 +131,11 @@ class ImpulsePlant(LeafSystem):
         self._radius = np.asarray(robot.contact_radius, dtype=float).copy()
         mc = self._links.shape[0]
         self._mc = mc
+        # Flat-ground fast path of contact.contact_geometry (same results, fewer calls).
+        self._flat = self._radius + terrain.height0 if type(terrain) is Flat else None
+        self._up = np.tile([0.0, 0.0, 1.0], (mc, 1))
+        self._radius_up = self._radius[:, None] * self._up
+        self._spheres = bool(np.any(self._radius > 0.0))
         feet = list(robot.feet)
         self.feet = feet
         nf = len(feet)
@@ -137,7 +150,11 @@ class ImpulsePlant(LeafSystem):
         on = self._foot_of_point >= 0
         self._foot_membership[self._foot_of_point[on], np.nonzero(on)[0]] = 1.0
         self._foot_center_L = np.array([foot.center_L for foot in feet], dtype=float).reshape(nf, 3)
-        self._u = np.zeros(nv)
+        self._hP = np.zeros((12 + N, nv))  # h times the map v -> (dp_B, 0 (A_B), dtheta)
+        self._hP[0:3, 0:3] = h * np.eye(3)
+        self._hP[12:, 6:] = h * np.eye(N)
+        self._slop = slop
+        self._beta_h = beta / h
         self._zero_tau = np.zeros(N)
         self._eye3 = np.eye(3)
         # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
@@ -203,7 +220,7 @@ class ImpulsePlant(LeafSystem):
         h = self.time_step
         nx = self._nx
         s = context.get_discrete_state(self._state_index).get_value()
-        if not np.all(np.isfinite(s)):
+        if not np.isfinite(s).all():
             bad = np.nonzero(~np.isfinite(s))[0].tolist()
             raise ValueError(
                 f"ImpulsePlant: non-finite state at t = {context.get_time():.9g} s "
@@ -214,7 +231,7 @@ class ImpulsePlant(LeafSystem):
         port = self._torque_port
         if self._N and port.HasValue(context):
             tau = port.Eval(context)
-            if not np.all(np.isfinite(tau)):
+            if not np.isfinite(tau).all():
                 bad = np.nonzero(~np.isfinite(tau))[0].tolist()
                 names = [self.robot.joint_names[i] for i in bad]
                 raise ValueError(
@@ -227,21 +244,26 @@ class ImpulsePlant(LeafSystem):
         kin = robot.kinematics(x)
         H = robot.mass_matrix(x, kin)
         b = robot.bias(x, v, kin, self.gravity)
-        u = self._u
-        u[6:] = tau - self._damping * v[6:]  # Eq 62: joint torque minus viscous damping
-        dfb = h * (u - b)  # Eq 66
+        dfb = -h * b  # Eq 66: h (u - b) with u = [0; tau - D omega] (Eq 62: viscous damping)
+        dfb[6:] += h * (tau - self._damping * v[6:])
 
         info = self._info_zero.copy()
         if self._mc:
             centers = robot.contact_points_W(kin)
-            phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
+            if self._flat is not None:  # flat ground: phi = z - r - height, n = +z
+                phi = centers[:, 2] - self._flat
+                n_W = self._up
+                p_WC = centers - self._radius_up if self._spheres else centers
+            else:
+                phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
             idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
         else:
             idx = self._no_points
         try:
             if idx.size:
                 J = robot.point_jacobians(kin, self._links[idx], p_WC[idx])
-                bias = contact.penetration_bias(phi[idx], h, self.stabilization, self.slop)
+                # contact.penetration_bias, inlined: beta max(depth - slop, 0) / h
+                bias = np.maximum(-self._slop - phi[idx], 0.0) * self._beta_h
                 res = self._solver._solve(H, J, n_W[idx], v, dfb, bias)
                 v_next = res.v_plus
                 impulses = info[self._sl_impulse].reshape(-1, 3)  # views into info
@@ -260,15 +282,11 @@ class ImpulsePlant(LeafSystem):
                 f"ImpulsePlant: contact solve failed at t = {context.get_time():.9g} s: {err}"
             ) from err
 
-        x_next = np.empty_like(x)
-        x_next[0:3] = x[0:3] + h * v[0:3]  # Eq 45
-        A = _rodrigues(h * v[3:6], self._eye3) @ x[3:12].reshape(3, 3)  # Eqs 46, 49
-        A = 0.5 * A @ (3.0 * self._eye3 - A.T @ A)  # keep A_B orthonormal (Newton step)
-        x_next[3:12] = A.ravel()
-        x_next[12:] = x[12:] + h * v[6:]  # Eq 47
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.concatenate([x_next, v_next])
-        )
+        out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        out[:nx] = x + self._hP @ v  # Eqs 45, 47: p_B + h v_B, theta + h omega (A_B below)
+        A = _rodrigues(h * v[3:6]) @ x[3:12].reshape(3, 3)  # Eqs 46, 49
+        out[3:12] = (A @ (1.5 * self._eye3 - 0.5 * (A.T @ A))).ravel()  # orthonormal (Newton)
+        out[nx:] = v_next
         discrete_state.get_mutable_vector(self._info_index).SetFromVector(info)
 
     def _calc_wrenches(self, context, output) -> None:
