@@ -336,7 +336,10 @@ class PeriodicGait:
         return self.t0 + _step_index("k", k) * self.T
 
     def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return commanded world-xy COM (p [m], pdot [m/s], pddot [m/s^2]) at t >= t0 - T, (..., 2)."""
+        """Return the commanded world-xy COM (p [m], pdot [m/s], pddot [m/s^2]) (..., 2).
+
+        Defined for t >= t0 - T (step -1 is the orbit extended one step back).
+        """
         t = _array("t", t)
         if np.any(t < self.t0 - self.T):
             raise ValueError(f"t must be >= t0 - T = {self.t0 - self.T}, got {t}")
