@@ -114,8 +114,7 @@ def main(argv=None) -> int:
     sim_s, plant_s = sap_simulator(robot, file)
     timed(sim_i, args.warmup)
     timed(sim_s, args.warmup)
-    solver = plant_i._solver
-    stick0, ipm0 = solver.num_stick, solver.num_clarabel
+    stats0 = plant_i.solver_stats()
     best_i = best_s = math.inf
     for _ in range(args.repeat):
         best_i = min(best_i, timed(sim_i, args.duration))
@@ -128,9 +127,10 @@ def main(argv=None) -> int:
     print(f"  ImpulsePlant     {per_i:8.4f} s wall / s simulated ({1e6 * per_i * H:7.1f} us/step)")
     print(f"  MultibodyPlant   {per_s:8.4f} s wall / s simulated ({1e6 * per_s * H:7.1f} us/step)")
     print(f"  ratio ImpulsePlant / MultibodyPlant = {per_i / per_s:.3f}  (target <= 1.0)")
+    stats = plant_i.solver_stats()
     print(
-        f"  ImpulsePlant contact steps: {solver.num_stick - stick0} all-sticking shortcuts, "
-        f"{solver.num_clarabel - ipm0} Clarabel solves in {steps} steps"
+        f"  ImpulsePlant contact steps: {stats['stick'] - stats0['stick']} exact shortcuts, "
+        f"{stats['clarabel'] - stats0['clarabel']} Clarabel solves in {steps} steps"
     )
     print(f"  base height: ImpulsePlant {x[2]:.6f} m, MultibodyPlant {q[6]:.6f} m")
     if args.profile:

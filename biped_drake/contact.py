@@ -17,16 +17,20 @@ boundary against the slip with w_n = μ ||w_t|| (the velocity-level cone "glides
 point separates at μ |v_t|), or separating with Δf = 0.
 
 Normal target (restitution and position correction). We write the normal rows of w as
-w_n = v_n+ - target with target = max(λ max(-v_n-, 0), bias) >= 0 [m/s]: for an approaching
-point without correction this is Eq 83 exactly (v_n+ + λ v_n- >= 0). Two documented
-departures: (1) a separating point (v_n- > 0) gets target 0 rather than -λ v_n-, so the
-restitution term never lets a point be pulled into the ground; (2) ``bias`` is the
-Baumgarte-like position correction of `penetration_bias`, beta * max(depth - slop, 0) / h:
-a penetrating point must separate at least that fast, so penetration (from the explicit
-Euler position update of Eq 45, which moves with the pre-impulse velocity) decays
-geometrically instead of persisting or accumulating. Taking the max (not the sum) with the
-restitution target means the correction adds no energy to a bounce: during an impact the
-restitution speed exceeds beta * depth / h (depth <= 2 h |v_n-| with Eq 45 and beta < 0.25).
+w_n = v_n+ - target with target = max(λ |v_n-|, bias) [m/s] for approaching points
+(`normal_target`): for an approaching point without correction this is Eq 83 exactly
+(v_n+ + λ v_n- >= 0). Two documented departures: (1) a separating point (v_n- > 0) gets
+target = bias rather than -λ v_n-, so the restitution term never lets a point be pulled
+into the ground; (2) ``bias`` is the Baumgarte-like position correction of
+`penetration_bias`, beta (depth - slop) / h: a point deeper than the slop must separate at
+least that fast, a shallower one may sink at most that fast, so penetration (from the
+explicit Euler position update of Eq 45, which moves with the pre-impulse velocity)
+converges geometrically to the slop instead of persisting or accumulating. Taking the max
+(not the sum) with the restitution speed keeps bounces honest: an impact penetrates at most
+2 h |v_n-| (Eq 45), so for λ >= 2 beta the restitution speed dominates and the correction
+adds nothing; for smaller λ it is a floor that falls with the depth while the point is
+inside, so the point comes to rest at the slop depth without a rebound (tests: plastic
+drops settle).
 
 Singular Q_1. With many points (8 per foot box) Q_1 (3m x 3m) has rank <= nv: the impulses
 are not unique, v_+ is. We form Q_1 = G^T G with G = L^-1 K_C, L the Cholesky factor of H,
@@ -36,21 +40,28 @@ returns a central (evenly distributed) optimal impulse. The problem is scaled be
 (Q_1 by its largest diagonal entry, q_1 by its largest entry) so the solver's absolute
 tolerances are relative to the step's own velocity and impulse scales.
 
-Solver choice (measured on this machine in this module's development, per solve, Drake
-1.51.1 Python bindings; a 4-point box problem and a 2-foot 8-point problem with nv = 26):
-- Clarabel (interior point, exact second-order cones): 9-11 iterations, ~90-170 us for
-  4 points, ~270-400 us for 8 points; KKT complementarity ~1e-11 and v_+ relative error
-  ~1e-6 at default tolerances (the gap tolerance bounds the squared velocity error).
-- SCS (first-order, exact cones): ~160-300 us and 1e-4..1e-8 dual-cone residuals — less
-  accurate and not faster.
-- Moby / UnrevisedLemke LCP (a 4-sided friction pyramid, the paper's ref. [22] style):
-  20-60 us for 4 points, 30-850 us for 8 points, but the pyramid violates the exact cone of
-  Eq 69 (up to 29 % too much friction along the diagonals), so it is excluded.
+Solver choice (measured during this module's development with Drake 1.51.1
+Python bindings, on a shared 2-core machine (timings +-50 % with its load); sliding problems
+from the real models: the box on 4 corners, the biped on 8 sole corners, nv = 26):
+- Clarabel (interior point, exact second-order cones), this module's scaled program:
+  8-12 iterations, 160-310 us (box) and 410-720 us (biped); v_+ relative error 1e-6 / 2e-6
+  against a 1e-12-tolerance solve; cone and complementarity residuals <= 1e-11.
+- SCS (first-order, exact cones), same program: 95 us (box), 190 us (biped), but v_+
+  relative error 2e-5 / 8e-4 and cone violations ~1e-7 relative: less accurate.
+- Moby and UnrevisedLemke LCP (a 4-sided friction pyramid, Anitescu-Potra form, as with
+  the paper's ref. [22]): 90 / 32 us (box), 530 / 64 us (biped) with the program rebuilt per
+  solve, but a different model: the pyramid (sum of 4 edge impulses <= mu f_n) is inscribed
+  in the cone of Eq 69, so friction is up to 29 % too weak along its diagonals and biased
+  toward its edges (the slide direction turns), and the LCP has no gliding; v_+ differed
+  from the exact-cone solution by 50-80 % of its size in these slides. Excluded: the issue
+  asks for the exact cone.
 Clarabel is therefore the solver (accuracy first). Programs are built once per number of
-active points and only the cost coefficients are updated per step (building costs about as
-much as a solve, ~100-500 us). A cheaper exact shortcut comes first: the "all sticking"
-guess of `ImpulseSolver` (a linear solve), accepted only when it satisfies the KKT
-conditions, which is the common case of a robot standing or walking without slip.
+active points and only the cost coefficients are updated per step: building one costs
+50-150 us, a third to a half of a solve, so caching pays. A cheaper exact shortcut comes
+first: the "all sticking" guess of `ImpulseSolver._stick` (two small linear solves,
+~40-60 us for 8 points), accepted only when it satisfies the KKT conditions; it is the
+common case of a robot standing or walking without slip (every step of the standing
+benchmark, benchmarks/plant.py).
 """
 
 from __future__ import annotations
@@ -108,20 +119,30 @@ def contact_geometry(terrain, centers_W, radius) -> tuple[np.ndarray, np.ndarray
 def penetration_bias(
     phi: np.ndarray, time_step: float, beta: float = 0.1, slop: float = 1e-4
 ) -> np.ndarray:
-    """Return the position-correction separation speed beta max(-phi - slop, 0) / h (m,) [m/s].
+    """Return the position-correction speed floor beta (depth - slop) / h (m,) [m/s].
 
-    beta in [0, 0.25]: with Eq 45's one-step lag the depth obeys d_{k+1} = d_k - beta d_{k-1},
-    which decays without overshoot for beta <= 1/4 (beta = 0.1: by ~11 % per step). slop [m]:
-    the penetration left uncorrected, so resting points stay active (no contact chatter).
+    depth = -phi. For points deeper than the slop this is a minimum separation speed; for
+    shallower ones it is negative, the fastest they may still sink, so every loaded point
+    converges to depth = slop: the floor is affine in the depth (no dead band), hence
+    consistent with a rigid body's motion, and resting points stay active (no chatter).
+    beta in [0, 0.25]: with Eq 45's one-step lag the depth error e = depth - slop obeys
+    e_{k+1} = e_k - beta e_{k-1}, which decays without overshoot for beta <= 1/4
+    (beta = 0.1: by ~11 % per step).
     """
-    depth = np.maximum(-np.asarray(phi, dtype=float) - slop, 0.0)
-    return (beta / time_step) * depth
+    return (beta / time_step) * (-np.asarray(phi, dtype=float) - slop)
 
 
 def normal_target(vn_minus: np.ndarray, restitution: float, bias=None) -> np.ndarray:
-    """Return the minimum separation speed max(λ max(-v_n-, 0), bias) (m,) [m/s] (Eq 83)."""
-    t = restitution * np.maximum(-np.asarray(vn_minus, dtype=float), 0.0)
-    return t if bias is None else np.maximum(t, bias)
+    """Return the separation speed bound (m,) [m/s] of Eq 83 with the position correction.
+
+    target = max(λ |v_n-|, bias) for approaching points (v_n- < 0) when λ > 0, else bias
+    (zero if None): for an approaching point without correction, Eq 83 exactly.
+    """
+    vn = np.asarray(vn_minus, dtype=float)
+    b = np.zeros_like(vn) if bias is None else np.asarray(bias, dtype=float)
+    if restitution == 0.0:
+        return b.copy()
+    return np.where(vn < 0.0, np.maximum(-restitution * vn, b), b)
 
 
 @dataclass(frozen=True)
@@ -174,6 +195,10 @@ class ImpulseSolver:
         self._options = self._make_options(int(max_iterations), tolerance, retry=False)
         self._retry_options = self._make_options(4 * int(max_iterations), tolerance, retry=True)
         self._dim = 3 if self.friction > 0.0 else 1  # μ = 0: normal impulses only
+        mu = self.friction * (1.0 + 1e-9)  # the cone (Eq 69) to 1e-9 relative
+        self._cone_row = np.array([1.0, 1.0, -mu * mu])  # (f f) . row = |f_t|^2 - mu^2 f_n^2
+        self._mu_dual = self.friction * (1.0 - 1e-9)
+        self._offsets = {1: np.arange(1), 3: np.arange(3)}
         self._programs: dict[int, tuple] = {}
         self._eyes: dict[int, np.ndarray] = {}
         self.num_clarabel = 0  # number of interior-point solves so far
@@ -236,7 +261,10 @@ class ImpulseSolver:
         else:
             R_WC = contact_frames(n_W)
             J_C = np.einsum("mia,mib->mab", R_WC, J)  # (m,3,nv): rows t1, t2, n of each point
-        target = normal_target(J_C[:, 2, :] @ v_minus, self.restitution, bias)
+        if self.restitution > 0.0:
+            target = normal_target(J_C[:, 2, :] @ v_minus, self.restitution, bias)
+        else:
+            target = np.zeros(m) if bias is None else bias  # Eq 83 with lambda = 0
         d = self._dim
         rows = J_C.reshape(3 * m, -1) if d == 3 else J_C[:, 2, :]  # K_C^T: Eq 65, local axes
         # One factorization for H^-1 K_C and H^-1 dfb (numpy's fixed cost per call dominates)
@@ -250,7 +278,7 @@ class ImpulseSolver:
         iterations = 0
         if self.stick_shortcut:
             Q = rows @ HK  # Q_1 (Eq 70); symmetric PSD up to rounding, enough for a guess
-            f = self._stick(0.5 * (Q + Q.T), q, m, d)
+            f = self._stick(Q, q, m, d)
             if f is not None:
                 method = "stick"
                 self.num_stick += 1
@@ -266,42 +294,71 @@ class ImpulseSolver:
         return ImpulseResult(f_W, f_C, v_plus, target, method, iterations)
 
     def _stick(self, Q, q, m, d):
-        """Return the all-sticking impulses if KKT-optimal (w = 0, f inside the cones), else None.
+        """Return impulses f if "stick or separate" is KKT-optimal, else None (Clarabel then).
 
-        All points sticking means w = Q_1 f + q = 0. Q_1 is singular, so the sticking
-        impulses are a family f* + null(Q_1) (internal forces between points). We pick
-        (Q_1 + eps D) f = -q with eps = 1e-11 max diag Q_1, D diagonal, plus up to two steps
-        of iterative refinement: as eps -> 0 this is the D-weighted minimum-norm member
-        (null-space pollution ~1e-5 relative from rounding / eps). First D = I (no internal
-        squeezing); if some point then leaves its cone, once more with D_i = 1 / f_n,i
-        (tangential shares proportional to the normal loads, as friction needs when the
-        loads are uneven). The guess is accepted only when |w| <= 1e-8 |q|_max (the
-        interior-point tolerance) and every f_i lies in its cone (Eq 69, to 1e-9 relative)
-        with f_n > 0: then f and w = 0 satisfy Eqs 79-84, so f is optimal (convex problem).
+        Guess: every point of a set S sticks (w_i = 0), the others separate (f_i = 0).
+        Q_1 is singular, so the sticking impulses are a family f* + null(Q_1) (internal
+        forces between points): we take (Q_SS + eps D) f_S = -q_S, eps = 1e-11 max diag Q_1,
+        D diagonal, plus up to two steps of iterative refinement, which converge to the
+        D-weighted minimum-norm member (null-space pollution ~1e-5 relative from
+        rounding / eps). First S = all points and D = I (no internal squeezing); points that
+        come out with f_n <= 0 leave S (they separate) and S is solved again (at most 3
+        times); if a point of S leaves its cone, once more with D_i = 1 / f_n,i (tangential
+        shares proportional to the normal loads, as friction needs when loads are uneven).
+        Accepted only when |w_S| <= 1e-8 |q|_max (the interior-point tolerance), every f_i
+        of S lies in its cone (Eq 69, to 1e-9 relative) with f_n > 0 and every separating
+        point has w in the dual cone (w_n >= mu |w_t| - 1e-8 |q|_max): then f and w satisfy
+        Eqs 79-84 point by point, so f is optimal (the problem is convex). Otherwise (a
+        sliding point, or sticking loads that the weighted minimum-norm choices spread
+        outside a cone, common when a foot's center of pressure nears a corner) the
+        interior-point solver decides.
         """
         eps = 1e-11 * Q.diagonal().max()
-        f = self._weighted_solve(Q, q, eps * self._eye(d * m))
-        if f is None or d == 1:
-            return f if f is not None and (f > 0.0).all() else None
-        mu2 = (self.friction * (1.0 + 1e-9)) ** 2
-        for attempt in range(2):
-            fn = f[2::3]
-            if not (fn > 0.0).all():
+        tol = 1e-8 * abs(q).max()
+        S = np.arange(m)
+        for _ in range(4):
+            cols = (S[:, None] * d + self._offsets[d]).ravel()
+            Q_S = Q[np.ix_(cols, cols)] if S.size < m else Q
+            q_S = q[cols] if S.size < m else q
+            f_S = self._weighted_solve(Q_S, q_S, eps * self._eye(cols.size), tol)
+            if f_S is None:
                 return None
-            if (f[0::3] ** 2 + f[1::3] ** 2 <= mu2 * (fn * fn)).all():
-                return f
-            if attempt == 0:
-                weights = np.repeat(fn.max() / fn, 3)
-                f = self._weighted_solve(Q, q, np.diag(eps * weights))
-                if f is None:
+            F = f_S.reshape(-1, d)
+            fn = F[:, d - 1]
+            if not (fn > 0.0).all():
+                S = S[fn > 0.0]  # these points separate: drop them and solve again
+                if S.size == 0:
                     return None
+                continue
+            if d == 3 and not ((F * F) @ self._cone_row <= 0.0).all():
+                weights = np.repeat(fn.max() / fn, 3)
+                f_S = self._weighted_solve(Q_S, q_S, np.diag(eps * weights), tol)
+                if f_S is None:
+                    return None
+                F = f_S.reshape(-1, 3)
+                if not ((F[:, 2] > 0.0).all() and ((F * F) @ self._cone_row <= 0.0).all()):
+                    return None  # friction saturated: sliding, a job for the cone solver
+            f = np.zeros(d * m)
+            f[cols] = f_S
+            if S.size < m:  # separating points: w in the dual cone
+                W = (Q[:, cols] @ f_S + q).reshape(m, d)
+                out = np.ones(m, dtype=bool)
+                out[S] = False
+                W = W[out]
+                wn = W[:, d - 1]
+                if d == 3:
+                    slack = wn - self._mu_dual * np.sqrt(W[:, 0] ** 2 + W[:, 1] ** 2)
+                else:
+                    slack = wn
+                if not (slack >= -tol).all():
+                    return None
+            return f
         return None
 
-    def _weighted_solve(self, Q, q, E):
-        """Return f with Q f = -q to 1e-8 |q|_max via (Q + E) f = -q and refinement, or None."""
+    def _weighted_solve(self, Q, q, E, tol):
+        """Return f with |Q f + q| <= tol via (Q + E) f = -q and refinement, or None."""
         Qe = Q + E
         f = np.linalg.solve(Qe, -q)
-        tol = 1e-8 * abs(q).max()
         for k in range(3):
             w = Q @ f + q
             if abs(w).max() <= tol:

@@ -15,18 +15,25 @@ and computes, with the robot's Newton-Euler dynamics (biped_drake.dynamics):
 
 The position update is the paper's explicit Euler: it uses v(t), the velocity before this
 step's impulse. Penetration is corrected at the velocity level (`contact.penetration_bias`,
-beta = 0.1, slop = 0.1 mm by default): a point deeper than the slop must separate at
-beta * (depth - slop) / h, so an impact's penetration decays geometrically and never builds
-up.
+beta = 0.1, slop = 0.1 mm by default): a loaded point's separation speed is bounded below
+by beta * (depth - slop) / h, so an impact's penetration decays geometrically to the slop
+and never builds up.
 
 Ports (DESIGN "Public API"): input "joint_torque" (N) [N m] (unconnected = zero torque, as
 for MultibodyPlant's actuation input); outputs "state" = [x; v] (18 + 2N), "foot_wrenches"
 (6 per foot, `robot.feet` order: [f (3) [N], n (3) [N m] about the sole center], world,
 impulse / h), "contact_impulses" (3 per candidate point, world [N s], zero when inactive),
-"contact_active" (per candidate point, 1.0 or 0.0). All outputs copy discrete state (group 0:
-[x; v]; group 1: the last step's contact results), so no output depends on the input: the
-plant has no direct feedthrough and a controller may read its state and feed torque back in
-the same step (same-time events read the pre-update state).
+"contact_active" (per candidate point, 1.0 or 0.0). All outputs are functions of discrete
+state only (group 0: [x; v]; group 1: the last step's impulses, active flags, contact points
+and sole centers, from which foot_wrenches is computed), so no output depends on the input:
+the plant has no direct feedthrough and a controller may read its state and feed torque
+back in the same step (same-time events read the pre-update state). The contact outputs
+describe the step that produced the current state (from t - h to t).
+
+Explicit Euler and stiff joint gains: a joint PD (or damping) of gain Kd on a joint whose
+effective inertia is I is stable only for Kd h / I < 2; the lightest joints of biped20
+(shoulder yaw, ankle roll in flight) have I ~ 1.3e-3 kg m^2, so Kd <= ~1 N m s/rad at
+h = 2^-10 s (the tests and demos use Kp = 150 N m/rad, Kd = 1 N m s/rad).
 """
 
 from __future__ import annotations
@@ -189,6 +196,14 @@ class ImpulsePlant(LeafSystem):
         """Number of candidate contact points (the robot's box vertices and spheres)."""
         return self._mc
 
+    def solver_stats(self) -> dict[str, int]:
+        """Return how contact steps were solved so far (all contexts of this plant together).
+
+        "stick": the exact all-sticking / separating shortcut; "clarabel": the interior-point
+        solves (`contact.ImpulseSolver`).
+        """
+        return {"stick": self._solver.num_stick, "clarabel": self._solver.num_clarabel}
+
     def set_state(self, context, x, v) -> None:
         """Set the plant's state [x; v] in its own context (validated; contact info cleared)."""
         x = self.robot.check_x(x)
@@ -262,8 +277,7 @@ class ImpulsePlant(LeafSystem):
         try:
             if idx.size:
                 J = robot.point_jacobians(kin, self._links[idx], p_WC[idx])
-                # contact.penetration_bias, inlined: beta max(depth - slop, 0) / h
-                bias = np.maximum(-self._slop - phi[idx], 0.0) * self._beta_h
+                bias = (-self._slop - phi[idx]) * self._beta_h  # contact.penetration_bias
                 res = self._solver._solve(H, J, n_W[idx], v, dfb, bias)
                 v_next = res.v_plus
                 impulses = info[self._sl_impulse].reshape(-1, 3)  # views into info

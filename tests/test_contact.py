@@ -256,12 +256,15 @@ def test_no_points_and_no_load():
 
 
 def test_penetration_bias_and_target():
-    """bias = beta (depth - slop)/h for depth > slop; target = max(lambda approach, bias)."""
+    """bias = beta (depth - slop) / h (< 0 above the slop); target = max(lambda approach, bias)."""
     phi = np.array([0.01, -0.00005, -0.002])
     b = penetration_bias(phi, 0.001, beta=0.1, slop=1e-4)
-    np.testing.assert_allclose(b, [0.0, 0.0, 0.1 * 0.0019 / 0.001], rtol=1e-12)
+    np.testing.assert_allclose(b, [-1.01, -0.005, 0.19], rtol=1e-12)
+    # approaching: max(lambda |v_n-|, bias); separating (v_n- > 0): bias
     t = normal_target(np.array([-1.0, 0.5, -0.01]), 0.5, b)
-    np.testing.assert_allclose(t, [0.5, 0.0, 0.19], rtol=1e-12)
+    np.testing.assert_allclose(t, [0.5, -0.005, 0.19], rtol=1e-12)
+    np.testing.assert_allclose(normal_target(np.array([-1.0, 0.5]), 0.0, b[:2]), b[:2])
+    np.testing.assert_allclose(normal_target(np.array([-1.0, 0.5]), 0.3), [0.3, 0.0])
 
 
 def test_contact_frames_and_geometry():
