@@ -250,7 +250,9 @@ def walk_main(argv=None, *, run_walk=None, prog: str = "walk") -> int:
     metrics = report.compute_metrics(log, wall_time)
     report.write_results(out, log, metrics, config)
     if not args.no_figures:
-        report.write_figures(log, out)
+        from biped_drake.robot import RobotModel
+
+        report.write_figures(log, out, robot=RobotModel.from_file(config.model_file()))
     print(report.summary_table(metrics, config))
     print(f"results: {out}")
     if metrics["fell"]:

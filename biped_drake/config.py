@@ -131,6 +131,7 @@ class GaitConfig:
     com_height: float = 0.0  # [m] pendulum height z_c; 0 = the COM height of the standing pose
     max_step_length: float = 0.3  # [m] bound on |landing x - support x| of the planner
     first_support: str = "right"  # foot that supports the first step: "right" or "left"
+    ramp_steps: int = 3  # the step length ramps up to v T over this many steps (0: none)
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -169,6 +170,9 @@ class GaitConfig:
                 f"{p}max_step_length = {L:g} m",
             )
         _choice(p + "first_support", self.first_support, SUPPORT_FEET)
+        n = self.ramp_steps
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 20:
+            raise ConfigError(p + "ramp_steps", f"must be an integer in [0, 20], got {n!r}")
 
 
 @dataclass

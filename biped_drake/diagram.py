@@ -21,7 +21,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from biped_drake import dynamics, model_path, pendulum
-from biped_drake.config import WalkConfig
+from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT, GaitSchedule
 from biped_drake.legs import Leg, find_legs, solve_leg_ik
 from biped_drake.posture import FootWrenchQP, PostureGains
@@ -39,6 +39,7 @@ from biped_drake.systems import (
     PostureController,
     WalkingReference,
 )
+from biped_drake.visualize import add_visualization, make_meshcat
 
 _log = logging.getLogger(__name__)
 
@@ -114,26 +115,26 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
         config.time_step, g.start_time, g.step_period, g.double_support, g.first_support
     )
     T = schedule.step_period
-    L = g.velocity * T
     w = g.step_width
     first = schedule.first_support
-    # Initial stance = the gait's double-support stance: stance foot of step 0 half a step
-    # ahead of the COM, the other foot half a step behind.
-    ahead = 0.5 * L
-    p_R = np.array([ahead if first == RIGHT else -ahead, -0.5 * w, 0.0])
-    p_L = np.array([ahead if first == LEFT else -ahead, 0.5 * w, 0.0])
-    # Two passes: the pendulum height (and omega) from a first standing pose, then the
-    # initial COM position from where the initial movement joins the orbit.
-    x0 = standing_pose(robot, legs, p_R, p_L)
+    # A first standing pose (feet side by side) gives the pendulum height and omega.
+    x0 = standing_pose(robot, legs, [0.0, -0.5 * w, 0.0], [0.0, 0.5 * w, 0.0])
     z_c = g.com_height if g.com_height > 0 else float(robot.com(x0)[2])
     omega = pendulum.lipm_omega(z_c)
 
     def make_gait(x_mid):
-        return pendulum.PeriodicGait(
+        return pendulum.RampedGait(
             omega=omega, T=T, velocity=g.velocity, step_width=w, first_support=g.first_support,
-            x0=x_mid, y_center=0.0, t0=schedule.start_time,
+            x0=x_mid, y_center=0.0, t0=schedule.start_time, ramp_steps=g.ramp_steps,
         )  # fmt: skip
 
+    # Initial stance = the gait's double-support stance at t0: the stance foot of step 0 at
+    # its command p_g(0), the other foot at p_g(-1) (step -1's pivot, half a ramped step back).
+    gait0 = make_gait(0.0)
+    ahead = float(gait0.sagittal(0)[2])
+    behind = float(gait0._sagittal_any(-1)[2])
+    p_R = np.array([ahead if first == RIGHT else behind, -0.5 * w, 0.0])
+    p_L = np.array([ahead if first == LEFT else behind, 0.5 * w, 0.0])
     gait = make_gait(0.0)
     probe = WalkingReference(gait, schedule, np.zeros(3), z_c)
     rear, front = min(p_R[0], p_L[0]), max(p_R[0], p_L[0])
@@ -178,20 +179,32 @@ class WalkingDiagram:
     legs: LegController
     loggers: dict
     meshcat: object = None
+    visualization: object = None  # biped_drake.visualize.Visualization when meshcat is given
 
 
 def make_plant(config: WalkConfig, robot: RobotModel):
-    """Return the plant system of config.plant (the paper's ImpulsePlant by default)."""
-    from biped_drake.plant import ImpulsePlant
+    """Return the plant of config.plant: "impulse" (the paper's, default) or "drake" (SAP).
+
+    Both have the same ports (input "joint_torque"; outputs "state", "foot_wrenches",
+    "contact_impulses", "contact_active") and set_state(context, x, v).
+    """
     from biped_drake.terrain import Flat
 
-    if config.plant != "impulse":
-        raise ValueError(f"plant {config.plant!r} is not available (use 'impulse')")
     c = config.contact
-    return ImpulsePlant(
-        robot, time_step=config.time_step, terrain=Flat(), friction=c.friction,
-        restitution=c.restitution,
-    )  # fmt: skip
+    if config.plant == "impulse":
+        from biped_drake.plant import ImpulsePlant
+
+        return ImpulsePlant(
+            robot, time_step=config.time_step, terrain=Flat(), friction=c.friction,
+            restitution=c.restitution,
+        )  # fmt: skip
+    if config.plant == "drake":
+        from biped_drake.drake_plant import DrakePlant
+
+        return DrakePlant(
+            robot, time_step=config.time_step, friction=c.friction, restitution=c.restitution
+        )
+    raise ConfigError("plant", f"must be 'impulse' or 'drake', got {config.plant!r}")
 
 
 def build_walking_diagram(
@@ -261,9 +274,17 @@ def build_walking_diagram(
     }
     for name, lg in loggers.items():
         lg.set_name(f"log_{name}")
+    viz = None
+    if meshcat is not None:
+        viz = add_visualization(
+            builder, robot, state, meshcat,
+            foot_wrench_port=plant.GetOutputPort("foot_wrenches"),
+            com_ref_port=posture.GetOutputPort("com_target"),
+            plan_port=planner.GetOutputPort("plan"),
+        )  # fmt: skip
     diagram = builder.Build()
     diagram.set_name("biped_walking")
-    return WalkingDiagram(diagram, setup, plant, planner, posture, legs, loggers, meshcat)
+    return WalkingDiagram(diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz)
 
 
 DEBOUNCE_SAMPLES = 4  # contact blips shorter than this many samples are not phases
@@ -295,7 +316,11 @@ def fell(robot: RobotModel, x: np.ndarray, z_c: float) -> bool:
 def run_walk(config: WalkConfig, out_dir=None, progress=None, wd: WalkingDiagram | None = None):
     """Simulate the walk; return (log dict of DESIGN's results folder, wall time [s])."""
     if wd is None:
-        wd = build_walking_diagram(config)
+        # Every walk with a results folder is recorded for the offline replay; --meshcat also
+        # serves the live view on Drake's default port.
+        record = config.meshcat or out_dir is not None
+        meshcat = make_meshcat(port=None if config.meshcat else 0) if record else None
+        wd = build_walking_diagram(config, meshcat=meshcat)
     setup = wd.setup
     robot = setup.robot
     simulator = Simulator(wd.diagram)
@@ -304,6 +329,11 @@ def run_walk(config: WalkConfig, out_dir=None, progress=None, wd: WalkingDiagram
     wd.plant.set_state(plant_context, setup.x0, np.zeros(robot.num_velocities))
     nx = robot.num_positions
 
+    viz = wd.visualization
+    if viz is not None:
+        viz.start_recording()  # before Initialize: the t = 0 frame is recorded too
+    if config.meshcat:
+        simulator.set_target_realtime_rate(1.0)
     simulator.Initialize()
     t_end = config.duration
     chunk = 0.1
@@ -319,6 +349,10 @@ def run_walk(config: WalkConfig, out_dir=None, progress=None, wd: WalkingDiagram
             _log.warning("stopped at t = %.3f s: the robot fell", context.get_time())
             break
     wall = time.perf_counter() - start
+    if viz is not None and out_dir is not None:
+        from pathlib import Path
+
+        viz.save_replay(Path(out_dir) / "replay.html")
     log = collect_log(wd, context)
     return log, wall
 

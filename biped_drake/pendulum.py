@@ -355,6 +355,69 @@ class PeriodicGait:
         return _lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
 
 
+@dataclass(frozen=True)
+class RampedGait(PeriodicGait):
+    """PeriodicGait whose speed ramps up over the first steps, as an exact DIPM trajectory.
+
+    The touchdown speed of step k (k >= -1) is u_k = r_k u* with r_k = min(1, (k + 2) /
+    (ramp_steps + 1)) and u* = (omega L / 2) coth(omega T / 2) the periodic orbit's (L = v T).
+    Each foothold is chosen so that Eq 37 carries step k's touchdown state exactly to step
+    k+1's: with c = cosh(omega T), s = sinh(omega T), the pendulum gives
+    u_{k+1} = c u_k - omega s (p_g - p_c), so p_g(k) = p_c(k) + (c u_k - u_{k+1}) / (omega s).
+    Once r = 1 this is the periodic orbit (foothold L/2 ahead). So the command sequence never
+    disturbs the DIPM feedback, which reacts strongly to inconsistent commands. p_cx(0) = x0.
+    The lateral orbit is PeriodicGait's. ramp_steps = 0 gives PeriodicGait.
+    """
+
+    ramp_steps: int = 0
+
+    def __post_init__(self):
+        super().__post_init__()
+        n = self.ramp_steps
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"ramp_steps must be an integer >= 0, got {n!r}")
+        c, s = _cosh_sinh(self.omega, self.T)
+        L = self.velocity * self.T
+        u_star = 0.5 * self.omega * L / np.tanh(0.5 * self.omega * self.T)
+        ks = np.arange(-1, n + 1)
+        u = u_star * np.minimum(1.0, (ks + 2.0) / (n + 1.0))
+        rows = np.zeros((ks.size, 3))  # [p_c, u, p_g] for k = -1 .. n
+        p_c = 0.0
+        for i in range(ks.size):
+            u_next = u[i + 1] if i + 1 < ks.size else u_star
+            p_g = p_c + (c * u[i] - u_next) / (self.omega * s)
+            rows[i] = (p_c, u[i], p_g)
+            p_c = c * p_c + s / self.omega * u[i] + (1.0 - c) * p_g  # Eq 37
+        rows[:, [0, 2]] += self.x0 - rows[1, 0]  # p_c(0) = x0
+        object.__setattr__(self, "_table", rows)
+
+    def _sagittal_any(self, k) -> np.ndarray:
+        k = np.asarray(k, dtype=np.int64)
+        n = self.ramp_steps
+        table = self._table
+        L = self.velocity * self.T
+        inside = table[np.clip(k, -1, n) + 1]
+        beyond = np.maximum(k - n, 0)[..., None] * np.array([L, 0.0, L])
+        return inside + beyond
+
+    def sagittal(self, k) -> np.ndarray:
+        """Return [p_cx [m], pdot_cx [m/s], p_gx [m]] (k.shape + (3,)) commanded at t_k, world x."""
+        return self._sagittal_any(_step_index("k", k))
+
+    def reference(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the commanded world-xy COM (p, pdot, pddot) (..., 2) at t >= t0 - T."""
+        t = _array("t", t)
+        if np.any(t < self.t0 - self.T):
+            raise ValueError(f"t must be >= t0 - T = {self.t0 - self.T}, got {t}")
+        k = np.floor((t - self.t0) / self.T).astype(np.int64)
+        tau = t - self.t0 - k * self.T
+        sx, sy = self._sagittal_any(k), self.lateral(k + 2)
+        p0 = np.stack([sx[..., 0], sy[..., 0]], axis=-1)
+        v0 = np.stack([sx[..., 1], sy[..., 1]], axis=-1)
+        pg = np.stack([sx[..., 2], sy[..., 2]], axis=-1)
+        return _lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
+
+
 # --------------------------------------------------------------------------------------------
 # foot placement planner
 # --------------------------------------------------------------------------------------------

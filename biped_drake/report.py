@@ -561,12 +561,17 @@ def plot_forces(log, path) -> Path:
     return _save(fig, path)
 
 
-def write_figures(log, out_dir) -> list[Path]:
-    """Write zmp.png, com.png and forces.png into out_dir; return their paths."""
+def write_figures(log, out_dir, robot=None) -> list[Path]:
+    """Write zmp.png, com.png, forces.png (and snapshots.png given the robot); return paths."""
     out = Path(out_dir)
     L = check_log(log)
-    return [
+    paths = [
         plot_zmp(L, out / "zmp.png"),
         plot_com(L, out / "com.png"),
         plot_forces(L, out / "forces.png"),
     ]
+    if robot is not None:
+        from biped_drake.figures_extra import plot_snapshots
+
+        paths.append(plot_snapshots(L, out / "snapshots.png", robot))
+    return paths

@@ -355,6 +355,11 @@ class RobotModel:
 
     # ------------------------------------------------------------------ properties
     @property
+    def model_file(self) -> str:
+        """The model file this robot was parsed from."""
+        return self._source
+
+    @property
     def num_joints(self) -> int:
         """Number N of revolute joints."""
         return self.tree.num_joints

@@ -611,3 +611,45 @@ def test_swing_bad_input(args, name):
         swing_velocity(P0, P1, 0.04, 0.5, 0.0)
     with pytest.raises(ValueError, match="duration"):
         swing_acceleration(P0, P1, 0.04, 0.5, -1.0)
+
+
+# ------------------------------------------------------------------------- ramped gait
+
+
+def test_ramped_gait_is_an_exact_dipm_trajectory():
+    """Each ramped command reaches the next one by Eq 37 exactly, and ends on the orbit."""
+    from biped_drake.pendulum import RampedGait
+
+    gait = RampedGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0, ramp_steps=3)
+    orbit = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0)
+    A, B = dipm_step_matrices(OMEGA, T)
+    for k in range(-1, 8):
+        s, nxt = gait._sagittal_any(k), gait._sagittal_any(k + 1)
+        assert np.allclose(A @ s[:2] + B * s[2], nxt[:2], atol=1e-12)
+    # Touchdown speeds ramp as r_k u* and then equal the orbit's; lateral is unchanged.
+    u = [gait.sagittal(k)[1] for k in range(6)]
+    assert np.allclose(u[:3], np.array([2, 3, 4]) / 4 * orbit.sagittal(0)[1])
+    assert np.allclose(u[3:], orbit.sagittal(0)[1])
+    assert np.allclose(gait.lateral(np.arange(6)), orbit.lateral(np.arange(6)))
+    assert gait.sagittal(0)[0] == pytest.approx(gait.x0)
+    # The continuous reference is C1 across touchdowns (it is the LIPM between them).
+    for k in range(0, 5):
+        tk = gait.touchdown_time(k)
+        before, after = gait.reference(tk - 1e-9), gait.reference(tk + 1e-9)
+        assert np.allclose(before[0], after[0], atol=1e-8)
+        assert np.allclose(before[1], after[1], atol=1e-6)
+
+
+def test_ramped_gait_without_ramp_is_the_periodic_gait():
+    """ramp_steps = 0 gives PeriodicGait's commands and reference; bad ramp_steps raise."""
+    from biped_drake.pendulum import RampedGait
+
+    gait = RampedGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0, ramp_steps=0)
+    orbit = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0)
+    k = np.arange(6)
+    assert np.allclose(gait.sagittal(k), orbit.sagittal(k), atol=1e-14)
+    t = np.linspace(1.0 - T, 3.0, 50)
+    assert np.allclose(np.array(gait.reference(t)), np.array(orbit.reference(t)), atol=1e-12)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="ramp_steps"):
+            RampedGait(OMEGA, T, velocity=0.3, ramp_steps=bad)

@@ -60,11 +60,6 @@ def test_default_walk_acceptance(default_walk):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="at the first lift-off (t ~ 1.074 s) the stance foot tips on a corner for a few "
-    "ticks and the ZMP of the applied wrench is 0.2 mm outside the sole (known gap)",
-)
 def test_default_walk_zmp_inside_support_polygon(default_walk):
     """The ZMP of the wrenches the plant applied stays inside the support polygon (Fig. 8)."""
     _, _, m = default_walk
@@ -72,7 +67,7 @@ def test_default_walk_zmp_inside_support_polygon(default_walk):
 
 
 def check_stable(log, m, velocity):
-    """No fall, speed, COM tracking and drift (the ZMP margin is the separate known gap)."""
+    """No fall, speed within 10 % (2 cm/s at v = 0), COM tracking < 1 cm, lateral drift."""
     assert not m["fell"]
     assert abs(m["mean_speed"] - velocity) < max(0.1 * velocity, 0.02), m["mean_speed"]
     assert m["com_rms_error"] < 0.01, m["com_rms_error"]
@@ -80,20 +75,27 @@ def check_stable(log, m, velocity):
     assert np.all(np.isfinite(log["x"]))
 
 
-@pytest.mark.slow
-def test_stepping_in_place():
-    """v = 0: the robot steps in place for 8 s with its COM on the command."""
-    _, log, m = walk(8.0, 0.0, 0.5)
-    check_stable(log, m, 0.0)
+ZMP_GAP = pytest.mark.xfail(
+    strict=True,
+    reason="known gap: at 0.4 m/s and 0.6 s/step the ZMP leaves the sole by ~1 cm",
+)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: the walk is not yet stable over the range")
 @pytest.mark.parametrize(
     "velocity, step_period",
-    [(0.4, 0.5), (0.25, 0.4), (0.25, 0.6)],
+    [
+        (0.0, 0.5),
+        (0.4, 0.5),
+        (0.25, 0.4),
+        (0.25, 0.6),
+        (0.4, 0.4),
+        pytest.param(0.4, 0.6, marks=ZMP_GAP),
+        (0.1, 0.45),
+    ],
 )
 def test_walks_over_command_range(velocity, step_period):
-    """Any velocity in 0-0.4 m/s and step period in 0.4-0.6 s walks stably for 8 s."""
+    """Velocities in 0-0.4 m/s and step periods in 0.4-0.6 s walk stably for 8 s."""
     _, log, m = walk(8.0, velocity, step_period)
     check_stable(log, m, velocity)
+    assert m["zmp_margin_min"] > 0.0, m["zmp_margin_min"]

@@ -27,7 +27,8 @@ def fake_log(duration=2.0, fall_at=None):
     com = np.column_stack([0.25 * t, np.zeros_like(t), np.full_like(t, 0.5)])
     if fall_at is not None:
         com[t >= fall_at, 2] = 0.1
-    x = np.zeros((t.size, 12))
+    x = np.zeros((t.size, 12 + 20))  # biped20's paper configuration (snapshots draw it)
+    x[:, 2] = 0.45
     x[:, 3:12] = np.eye(3).ravel()
     feet = np.zeros((t.size, 3))
     wrench = np.zeros((t.size, 6))
@@ -35,7 +36,7 @@ def fake_log(duration=2.0, fall_at=None):
     return {
         "t": t,
         "x": x,
-        "v": np.zeros((t.size, 6)),
+        "v": np.zeros((t.size, 6 + 20)),
         "com": com,
         "com_ref": com.copy(),
         "zmp": feet.copy(),

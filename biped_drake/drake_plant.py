@@ -1,0 +1,543 @@
+"""DrakePlant: the robot on Drake's MultibodyPlant (discrete, SAP) behind ImpulsePlant's ports.
+
+The same model file the RobotModel was read from is parsed again into a discrete
+`MultibodyPlant` (time step h = the plant's step, `discrete_contact_approximation = "sap"`,
+`contact_model = "point"`, sampled output ports) with its `SceneGraph`. Joint damping and the
+actuators (one per revolute joint, from the URDF transmissions) come from the model; gravity,
+friction and the terrain are the plant's arguments, as for `biped_drake.plant.ImpulsePlant`.
+
+Contact at the same points as ImpulsePlant (DESIGN "Contact points"). The model's collision
+boxes are kept for display but excluded from every collision pair (a SceneGraph collision
+filter); instead a small sphere (radius r = 1 mm by default) is registered at each candidate
+point of `RobotModel.contact_p_L`:
+
+- at a box vertex, the sphere is moved by r toward the box center along the box axis that
+  is vertical at the neutral pose (the sole normal of a foot), so its extreme point along that
+  axis is the vertex itself: a flat sole touches the ground exactly at its four corners, and
+  the penetration of a sphere is the penetration of its vertex;
+- a collision sphere of the model is registered as the same sphere.
+
+Why spheres with point contact, not the boxes with hydroelastic contact: the point set, and so
+the support polygon, the lever arms of the foot wrenches and the friction torque of a sole,
+is then exactly ImpulsePlant's, and only the contact *law* differs. SAP's point contact is a
+compliant, linear Kelvin-Voigt normal force per point, f_n = (k (-phi) - k tau_d v_n)_+, with
+regularized Coulomb friction |f_t| <= mu f_n (Castro et al. 2022):
+
+- k = `point_stiffness` [N/m] per point (default 1e6 N/m: the biped at rest on 8 sole corners
+  sinks m g / (8 k) = 35 um, on one foot 70 um, the order of ImpulsePlant's 0.1 mm slop).
+  The spheres and the ground each get 2k, which Drake combines in series to k (an infinite
+  ground stiffness, Drake's "rigid" value, makes SAP's step NaN in Drake 1.51);
+- tau_d = `relaxation_time` [s] per point (the ground adds 0, Drake sums them); by default it
+  is derived from `restitution` e as tau_d = 2 zeta sqrt(m_ref / k), zeta the damping ratio of
+  a linear oscillator with restitution e (zeta = 1 for e = 0) and m_ref = the robot's mass over
+  its number of lowest points at the neutral pose (the load of one sole corner: 3.6 kg for
+  biped20, 0.25 kg for the box). This is a model of ImpulsePlant's restitution, not the
+  same law: the force clamp (.)_+ releases a critically damped point with up to e^-2 = 0.14
+  of its impact speed, and SAP's implicit step dissipates more where h does not resolve the
+  contact's period (the box: 2 pi sqrt(m_ref / k) = 3 ms = 3 steps). Measured on the box
+  dropped 0.1 m at h = 2^-10 s: rebound speed ratios 0.11, 0.18, 0.21 for e = 0, 0.5, 1
+  (diagrams/compare_plants.py); pass relaxation_time to set tau_d directly;
+- SAP's near-rigid regime (`near_rigid_threshold` beta, Drake's sap_near_rigid_threshold)
+  softens a contact whose k h (h + tau_d) exceeds about 4 pi^2 m / beta^2 (m: the mass the
+  contact moves); at the defaults k h (h + tau_d) = 1.9 kg (box) and 4.7 kg (biped) against
+  4 pi^2 m_ref = 9.9 kg and 142 kg: k is the stiffness simulated.
+
+SAP's friction cone is convex, as ImpulsePlant's velocity-level cone: a sliding contact
+separates at up to mu |v_t| ("gliding", Drake's DiscreteContactApproximation notes), so a box
+launched at 1 m/s on mu = 0.5 hops 6.8 mm (ImpulsePlant: 8.2 mm; bound (mu v0)^2 / (2 g) =
+12.7 mm). A stuck contact creeps below 1e-4 m/s (SAP's friction regularization).
+
+The ground is the top face of a large box (`GROUND_SIZE`), not a HalfSpace (Drake warns per
+context that rigid half-spaces do not take part in deformable contact): the flat ground or
+the plane of a `Slope`. Other terrains (`Steps`) are not supported yet.
+
+Joint position limits: ImpulsePlant ignores the model's joint limits, so by default they are
+removed here too (`joint_limits=False`) and only the contact model differs; pass True to let
+SAP enforce them as constraints.
+
+Ports (the same names, sizes and order as ImpulsePlant's): input "joint_torque" (N) [N m] in
+`robot.joint_names` order (mapped to the plant's actuation input order); outputs "state" =
+paper [x; v] (robot.from_drake of the plant's state), "foot_wrenches" (6 per foot,
+`robot.feet` order, [f [N], n [N m] about the sole center] in world: the contact forces SAP
+applied over the last step, summed over the foot's points), "contact_impulses" (3 per
+candidate point, world [N s]: force x h), "contact_active" (1.0 for a point in contact in the
+last step), then "query_object" (SceneGraph's, for visualizers) and "contact_results" (the
+plant's ContactResults). The plant's output ports are sampled (state and the last step's
+contact results), so no output depends on "joint_torque" directly.
+
+The moment of a foot wrench is taken about the sole center of the *current* state, the
+contact points are those of the step's start configuration (SAP's); for a supporting foot the
+two differ by the foot's motion in one step (~1e-5 m), the moment error by |f| times that.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    AddContactMaterial,
+    Box,
+    CollisionFilterDeclaration,
+    GeometrySet,
+    HalfSpace,
+    ProximityProperties,
+    Sphere,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    ContactResults,
+    CoulombFriction,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.framework import (
+    BasicVector,
+    Diagram,
+    DiagramBuilder,
+    LeafSystem,
+    ValueProducer,
+)
+from pydrake.systems.primitives import MatrixGain
+
+from biped_drake.dynamics import cross
+from biped_drake.terrain import Flat, Slope, Terrain
+
+__all__ = ["DrakePlant", "relaxation_time_for_restitution"]
+
+POINT_STIFFNESS = 1.0e6  # [N/m] per contact point (module docstring)
+SPHERE_RADIUS = 1.0e-3  # [m] contact spheres at the candidate points
+GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] the ground box; its top face is the terrain plane
+_MATCH_TOL = 1e-9  # [m] a registered sphere belongs to a RobotModel contact point
+
+
+def _positive(name: str, value, unit: str, allow_zero: bool = False) -> float:
+    """Return value as a finite float > 0 (>= 0 with allow_zero) or raise naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number [{unit}], got {type(value).__name__}")
+    v = float(value)
+    ok = math.isfinite(v) and (v >= 0.0 if allow_zero else v > 0.0)
+    if not ok:
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be finite and {bound} [{unit}], got {v}")
+    return v
+
+
+def relaxation_time_for_restitution(restitution: float, stiffness: float, mass: float) -> float:
+    """Return tau_d [s] = 2 zeta sqrt(m/k): a linear oscillator of restitution e (zeta(0) = 1).
+
+    zeta = -ln(e) / sqrt(pi^2 + ln(e)^2) is the damping ratio whose free oscillation loses the
+    factor e of its speed in one half period; e = 1 gives 0 (no dissipation). stiffness k
+    [N/m], mass m [kg].
+    """
+    e = float(restitution)
+    if not (0.0 <= e <= 1.0):
+        raise ValueError(f"restitution must be in [0, 1], got {restitution!r}")
+    if e == 0.0:
+        zeta = 1.0
+    else:
+        log_e = math.log(e)
+        zeta = -log_e / math.sqrt(math.pi**2 + log_e**2)
+    return 2.0 * zeta * math.sqrt(mass / stiffness)
+
+
+def _model_file(robot) -> Path:
+    """Return the model file the RobotModel was parsed from."""
+    path = getattr(robot, "model_file", None)
+    if path is None:
+        raise TypeError(f"robot must be a biped_drake.robot.RobotModel, got {robot!r}")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"robot's model file not found: {path}")
+    return path
+
+
+class _PaperAdapter(LeafSystem):
+    """MultibodyPlant state and contact results -> the paper's state and contact outputs."""
+
+    def __init__(self, robot, time_step, nq, nv, point_of_geometry):
+        super().__init__()
+        self.robot = robot
+        self._h = float(time_step)
+        self._nq = nq
+        N = robot.num_joints
+        feet = list(robot.feet)
+        nf, mc = len(feet), len(robot.contact_links)
+        self._feet, self._nf, self._mc = feet, nf, mc
+        self._point_of_geometry = dict(point_of_geometry)  # GeometryId value -> point index
+        self._foot_of_point = np.full(mc, -1, dtype=int)
+        for k, foot in enumerate(feet):
+            self._foot_of_point[np.asarray(robot.contact_links) == foot.link] = k
+        self._foot_of_point_clipped = np.maximum(self._foot_of_point, 0)
+        self._membership = np.zeros((nf, mc))  # 1 where point j is on foot k
+        on = self._foot_of_point >= 0
+        self._membership[self._foot_of_point[on], np.flatnonzero(on)] = 1.0
+        self._sl_wrench = slice(0, 6 * nf)
+        self._sl_impulse = slice(6 * nf, 6 * nf + 3 * mc)
+        self._sl_active = slice(6 * nf + 3 * mc, 6 * nf + 4 * mc)
+        self._info_size = 6 * nf + 4 * mc
+
+        self._mbp_state = self.DeclareVectorInputPort("mbp_state", nq + nv)
+        self._contacts = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
+        state_ticket = {self._mbp_state.ticket()}
+        self.DeclareVectorOutputPort(
+            "state",
+            BasicVector(18 + 2 * N),
+            self._calc_state,
+            prerequisites_of_calc=state_ticket,
+        )
+        self._info = self.DeclareCacheEntry(
+            "contact info [wrenches, impulses, active]",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(self._info_size)),
+                calc=self._calc_info,
+            ),
+            {self._mbp_state.ticket(), self._contacts.ticket()},
+        )
+        info = {self._info.ticket()}
+        for name, sl, size in (
+            ("foot_wrenches", self._sl_wrench, 6 * nf),
+            ("contact_impulses", self._sl_impulse, 3 * mc),
+            ("contact_active", self._sl_active, mc),
+        ):
+            self.DeclareVectorOutputPort(
+                name,
+                BasicVector(size),
+                lambda context, output, sl=sl: output.SetFromVector(self._info.Eval(context)[sl]),
+                prerequisites_of_calc=info,
+            )
+
+    def _calc_state(self, context, output) -> None:
+        s = self._mbp_state.Eval(context)
+        x, v = self.robot.from_drake(s[: self._nq], s[self._nq :])
+        output.SetFromVector(np.concatenate([x, v]))
+
+    def _calc_info(self, context, value) -> None:
+        """Sum the last step's point forces per candidate point and per foot (world)."""
+        robot = self.robot
+        results = self._contacts.Eval(context)
+        info = np.zeros(self._info_size)
+        n = results.num_point_pair_contacts()
+        if n:
+            force = np.zeros((self._mc, 3))
+            point = np.zeros((self._mc, 3))
+            active = np.zeros(self._mc)
+            lookup = self._point_of_geometry.get
+            for i in range(n):
+                c = results.point_pair_contact_info(i)
+                pair = c.point_pair()
+                j = lookup(pair.id_B.get_value())
+                sign = 1.0  # contact_force() acts on body B
+                if j is None:
+                    j = lookup(pair.id_A.get_value())
+                    sign = -1.0
+                if j is None:  # not one of the robot's spheres (cannot happen: filtered)
+                    continue
+                force[j] += sign * c.contact_force()
+                point[j] = c.contact_point()
+                active[j] = 1.0
+            info[self._sl_impulse] = (force * self._h).ravel()
+            info[self._sl_active] = active
+            if self._nf:
+                s = self._mbp_state.Eval(context)
+                x, _ = robot.from_drake(s[: self._nq])
+                kin = robot.kinematics(x)  # memoized: the controller reads the same x
+                centers = np.array([robot.foot_pose(kin, foot)[1] for foot in self._feet])
+                r = point - centers[self._foot_of_point_clipped]  # off-foot rows: unused
+                info[self._sl_wrench] = np.hstack(
+                    [self._membership @ force, self._membership @ cross(r, force)]
+                ).ravel()
+        value.set_value(info)
+
+
+class DrakePlant(Diagram):
+    """The robot on a discrete MultibodyPlant (SAP, point contact) with ImpulsePlant's ports.
+
+    robot: a `biped_drake.robot.RobotModel` (its model file is parsed again); time_step h [s]
+    > 0 (the MultibodyPlant's step); friction mu >= 0 (Coulomb, ground and soles); restitution
+    e in [0, 1] (sets the default relaxation time, see the module docstring); gravity (3,)
+    [m/s^2] in W; terrain: `biped_drake.terrain.Flat` (default) or `Slope` (a plane).
+    point_stiffness k [N/m] > 0 and relaxation_time tau_d [s] >= 0 (None: from restitution)
+    of each contact point; sphere_radius [m] > 0; joint_limits: enforce the model's joint
+    position limits (default False, as ImpulsePlant); near_rigid_threshold: SAP's beta >= 0.
+    """
+
+    def __init__(
+        self,
+        robot,
+        time_step: float = 1e-3,
+        friction: float = 0.8,
+        restitution: float = 0.0,
+        gravity=(0.0, 0.0, -9.81),
+        terrain: Terrain | None = None,
+        *,
+        point_stiffness: float = POINT_STIFFNESS,
+        relaxation_time: float | None = None,
+        sphere_radius: float = SPHERE_RADIUS,
+        joint_limits: bool = False,
+        near_rigid_threshold: float = 1.0,
+    ):
+        super().__init__()
+        h = _positive("time_step", time_step, "s")
+        mu = _positive("friction", friction, "-", allow_zero=True)
+        if isinstance(restitution, bool) or not isinstance(
+            restitution, (int, float, np.integer, np.floating)
+        ):
+            raise TypeError(f"restitution must be a real number, got {type(restitution).__name__}")
+        e = float(restitution)
+        if not (0.0 <= e <= 1.0):
+            raise ValueError(f"restitution must be in [0, 1], got {e}")
+        g = np.asarray(gravity, dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ValueError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
+        terrain = Flat() if terrain is None else terrain
+        if not isinstance(terrain, Terrain):
+            raise TypeError(f"terrain must be a biped_drake.terrain.Terrain, got {terrain!r}")
+        if not isinstance(terrain, (Flat, Slope)):
+            raise ValueError(
+                f"terrain {terrain!r} is not supported by DrakePlant (Flat or Slope only)"
+            )
+        k = _positive("point_stiffness", point_stiffness, "N/m")
+        r = _positive("sphere_radius", sphere_radius, "m")
+        beta = _positive("near_rigid_threshold", near_rigid_threshold, "-", allow_zero=True)
+        if not isinstance(joint_limits, bool):
+            raise TypeError(f"joint_limits must be True or False, got {joint_limits!r}")
+        path = _model_file(robot)
+        # Load of one sole corner: the robot's mass over its lowest points at the neutral pose.
+        p0 = robot.contact_points_W(robot.kinematics(robot.neutral_configuration()))
+        if p0.shape[0] == 0:
+            raise ValueError(f"robot {path.name} has no contact points (no collision geometry)")
+        z0 = p0[:, 2] - np.asarray(robot.contact_radius)
+        n_low = int(np.count_nonzero(z0 <= z0.min() + 1e-6))
+        self.reference_mass = robot.total_mass / n_low  # [kg] m_ref of the relaxation time
+        if relaxation_time is None:
+            tau = relaxation_time_for_restitution(e, k, self.reference_mass)
+        else:
+            tau = _positive("relaxation_time", relaxation_time, "s", allow_zero=True)
+
+        self.robot = robot
+        self.time_step = h
+        self.friction = mu
+        self.restitution = e
+        self.gravity = g
+        self.terrain = terrain
+        self.point_stiffness = k
+        self.relaxation_time = tau
+        self.sphere_radius = r
+        self.joint_limits = joint_limits
+        self.model_file = path
+
+        builder = DiagramBuilder()
+        config = MultibodyPlantConfig(
+            time_step=h,
+            discrete_contact_approximation="sap",
+            contact_model="point",
+            use_sampled_output_ports=True,
+            sap_near_rigid_threshold=beta,
+        )
+        mbp, scene_graph = AddMultibodyPlant(config, builder)
+        mbp.set_name("multibody_plant")
+        parser = Parser(mbp)
+        parser.SetStrictParsing()
+        parser.AddModels(str(path))
+        mbp.mutable_gravity_field().set_gravity_vector(g)
+        if not joint_limits:
+            for ji in mbp.GetJointIndices():
+                joint = mbp.get_joint(ji)
+                n = joint.num_positions()
+                if joint.type_name() == "revolute":
+                    joint.set_position_limits(np.full(n, -np.inf), np.full(n, np.inf))
+
+        # Contact spheres at the RobotModel's candidate points; the model's collision
+        # geometry is kept (display, inspection) but filtered out of every pair.
+        inspector = scene_graph.model_inspector()
+        R_WL0 = robot.kinematics(robot.neutral_configuration()).R_WL
+        friction_mu = CoulombFriction(mu, mu)
+        sphere_props = ProximityProperties()
+        AddContactMaterial(properties=sphere_props, point_stiffness=2.0 * k, friction=friction_mu)
+        sphere_props.AddProperty("material", "relaxation_time", tau)
+        mc = len(robot.contact_links)
+        point_L = np.asarray(robot.contact_p_L)
+        point_link = np.asarray(robot.contact_links)
+        matched = np.full(mc, False)
+        spheres_to_add = []  # (body, j, center_L, radius)
+        for name in robot.link_names:
+            body = mbp.GetBodyByName(name)
+            link = robot.link_index(name)
+            R_L0 = R_WL0[link]
+            # N.B. the ids are read before any geometry is registered: pydrake's list aliases
+            # the plant's vector, which a registration may reallocate.
+            for gid in list(mbp.GetCollisionGeometriesForBody(body)):
+                shape = inspector.GetShape(gid)
+                X_LG = inspector.GetPoseInFrame(gid)
+                R_LG = X_LG.rotation().matrix()
+                p_LG = np.asarray(X_LG.translation())
+                if isinstance(shape, Box):
+                    half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+                    axis = int(np.argmax(np.abs((R_L0 @ R_LG)[2])))  # vertical at neutral
+                    cands = []
+                    for sx in (-1, 1):
+                        for sy in (-1, 1):
+                            for sz in (-1, 1):
+                                s = np.array([sx, sy, sz], dtype=float)
+                                vertex = p_LG + R_LG @ (s * half)
+                                center = vertex - r * s[axis] * R_LG[:, axis]
+                                cands.append((vertex, center, r))
+                elif isinstance(shape, Sphere):
+                    cands = [(p_LG, p_LG, shape.radius())]
+                else:
+                    cands = []  # RobotModel ignores other shapes for contact, so do we
+                for vertex, center, radius in cands:
+                    d = np.linalg.norm(point_L - vertex, axis=1)
+                    d[point_link != link] = np.inf
+                    j = int(np.argmin(d))
+                    if d[j] > _MATCH_TOL or matched[j]:
+                        raise ValueError(
+                            f"{path.name}: collision geometry of {name!r} does not match the "
+                            "RobotModel's contact points"
+                        )
+                    matched[j] = True
+                    spheres_to_add.append((body, j, center, radius))
+        if not matched.all():
+            raise ValueError(f"{path.name}: contact points {np.flatnonzero(~matched)} not found")
+        point_of_geometry, spheres = {}, []
+        for body, j, center, radius in spheres_to_add:
+            sid = mbp.RegisterCollisionGeometry(
+                body, RigidTransform(center), Sphere(radius), f"{body.name()}_contact_{j}",
+                sphere_props,
+            )  # fmt: skip
+            point_of_geometry[sid.get_value()] = j
+            spheres.append(sid)
+
+        ground_props = ProximityProperties()
+        AddContactMaterial(properties=ground_props, point_stiffness=2.0 * k, friction=friction_mu)
+        ground_props.AddProperty("material", "relaxation_time", 0.0)
+        if isinstance(terrain, Flat):
+            n_W, o_W = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, terrain.height0])
+        else:
+            n_W, o_W = terrain.normal(np.zeros(2)), terrain.origin
+        # A large box, not a HalfSpace: Drake warns, per context, that rigid half-spaces do
+        # not support deformable contact. Its top face is the terrain plane.
+        X_WG = HalfSpace.MakePose(n_W, o_W - 0.5 * GROUND_SIZE[2] * n_W)
+        ground = mbp.RegisterCollisionGeometry(
+            mbp.world_body(), X_WG, Box(*GROUND_SIZE), "ground", ground_props
+        )
+        mbp.Finalize()
+        own = set(point_of_geometry)
+        parsed = [
+            gid
+            for name in robot.link_names
+            for gid in list(mbp.GetCollisionGeometriesForBody(mbp.GetBodyByName(name)))
+            if gid.get_value() not in own
+        ]
+        scene_graph.collision_filter_manager().Apply(
+            CollisionFilterDeclaration()
+            .ExcludeWithin(GeometrySet(parsed + spheres))
+            .ExcludeBetween(GeometrySet(parsed), GeometrySet([ground]))
+        )
+        self._check_same_model(mbp, robot, path)
+
+        # joint_torque (paper joint order) -> actuation input (actuator input order).
+        N = robot.num_joints
+        nu = mbp.num_actuated_dofs()
+        B = np.zeros((nu, N))
+        missing = []
+        for col, jname in enumerate(robot.joint_names):
+            joint = mbp.GetJointByName(jname)
+            acts = [
+                mbp.get_joint_actuator(a)
+                for a in mbp.GetJointActuatorIndices()
+                if mbp.get_joint_actuator(a).joint().index() == joint.index()
+            ]
+            if not acts:
+                missing.append(jname)
+                continue
+            B[acts[0].input_start(), col] = 1.0
+        if missing or nu != N:
+            raise ValueError(
+                f"{path.name}: every revolute joint needs one actuator (a transmission); "
+                f"joints without: {missing}, actuators: {nu}, joints: {N}"
+            )
+        if np.array_equal(B, np.eye(N)):
+            builder.ExportInput(mbp.get_actuation_input_port(), "joint_torque")
+        else:
+            gain = builder.AddSystem(MatrixGain(B))
+            gain.set_name("joint_torque_to_actuation")
+            builder.Connect(gain.get_output_port(), mbp.get_actuation_input_port())
+            builder.ExportInput(gain.get_input_port(), "joint_torque")
+
+        adapter = builder.AddSystem(
+            _PaperAdapter(robot, h, mbp.num_positions(), mbp.num_velocities(), point_of_geometry)
+        )
+        adapter.set_name("paper_adapter")
+        builder.Connect(mbp.get_state_output_port(), adapter.GetInputPort("mbp_state"))
+        builder.Connect(
+            mbp.get_contact_results_output_port(), adapter.GetInputPort("contact_results")
+        )
+        for name in ("state", "foot_wrenches", "contact_impulses", "contact_active"):
+            builder.ExportOutput(adapter.GetOutputPort(name), name)
+        builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+        builder.ExportOutput(mbp.get_contact_results_output_port(), "contact_results")
+        builder.BuildInto(self)
+        self.set_name("drake_plant")
+        self.multibody_plant = mbp
+        self.scene_graph = scene_graph
+        self.contact_geometries = spheres
+        self.ground_geometry = ground
+        self._adapter = adapter
+        self._mc = mc
+
+    @staticmethod
+    def _check_same_model(mbp, robot, path) -> None:
+        """Raise ValueError unless mbp's coordinates are laid out as the robot's plant's."""
+        ref = robot.plant
+        same = mbp.num_positions() == ref.num_positions() and (
+            mbp.num_velocities() == ref.num_velocities()
+        )
+        for ji in ref.GetJointIndices():
+            j_ref = ref.get_joint(ji)
+            if not same or not mbp.HasJointNamed(j_ref.name()):
+                same = False
+                break
+            j = mbp.GetJointByName(j_ref.name())
+            same = (j.position_start(), j.velocity_start()) == (
+                j_ref.position_start(),
+                j_ref.velocity_start(),
+            )
+            if not same:
+                break
+        if not same:
+            raise ValueError(f"{path.name}: parsed coordinates differ from the RobotModel's")
+
+    # ------------------------------------------------------------------ public helpers
+    @property
+    def num_contact_points(self) -> int:
+        """Number of candidate contact points (spheres registered at the robot's points)."""
+        return self._mc
+
+    def set_state(self, context, x, v) -> None:
+        """Set the MultibodyPlant's state to paper (x, v) in this plant's context.
+
+        The plant's other state (the sampled contact results) is reset to its default (no
+        contact), as ImpulsePlant clears its contact info.
+        """
+        x = self.robot.check_x(x)
+        v = self.robot.check_v(v)
+        q, vd = self.robot.to_drake(x, v)
+        mbp = self.multibody_plant
+        mbp_context = self.GetMutableSubsystemContext(mbp, context)
+        mbp.SetDefaultState(mbp_context, mbp_context.get_mutable_state())
+        mbp.SetPositions(mbp_context, q)
+        mbp.SetVelocities(mbp_context, vd)
+
+    def get_state(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """Return copies of paper (x, v) from this plant's context."""
+        mbp = self.multibody_plant
+        mbp_context = self.GetSubsystemContext(mbp, context)
+        x, v = self.robot.from_drake(mbp.GetPositions(mbp_context), mbp.GetVelocities(mbp_context))
+        return x.copy(), v.copy()

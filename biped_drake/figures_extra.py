@@ -1,0 +1,194 @@
+"""Figures report.py does not draw: snapshots of the robot at several instants (paper Fig. 7).
+
+`plot_snapshots(log, path, robot)` draws the robot's illustration geometry (from its model
+file) in a side view, one panel per instant, from the paper state `log["x"]` of the results
+folder's log. The geometry is projected onto the x-z plane of W (seen from -y, the robot's
+right side) and each shape is drawn as the convex hull of its projected outline, nearer
+shapes on top.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+_log = logging.getLogger(__name__)
+
+__all__ = ["convex_hull_2d", "plot_snapshots", "robot_outlines"]
+
+
+def convex_hull_2d(points) -> np.ndarray:
+    """Return the convex hull (k, 2) of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    P = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)  # sorted by x, then y
+    if len(P) <= 2:
+        return P
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2:
+                a, b = out[-2], out[-1]
+                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 0:
+                    break
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(P), half(P[::-1])
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _shape_points(shape, n: int = 24) -> np.ndarray | None:
+    """Return points (k, 3) [m] in the geometry frame whose hull outlines the shape."""
+    from pydrake.geometry import Box, Capsule, Cylinder, Ellipsoid, Sphere
+
+    a = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    circle = np.stack([np.cos(a), np.sin(a), np.zeros(n)], axis=1)
+    # Points on a unit sphere: three great circles plus a latitude grid.
+    lat, lon = np.meshgrid(np.linspace(-np.pi / 2, np.pi / 2, 9), a, indexing="ij")
+    ball = np.stack(
+        [np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1
+    ).reshape(-1, 3)
+    if isinstance(shape, Box):
+        half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return signs * half
+    if isinstance(shape, Cylinder):
+        r, h = shape.radius(), shape.length()
+        return np.concatenate([r * circle + [0, 0, -h / 2], r * circle + [0, 0, h / 2]])
+    if isinstance(shape, Sphere):
+        return shape.radius() * ball
+    if isinstance(shape, Ellipsoid):
+        return ball * [shape.a(), shape.b(), shape.c()]
+    if isinstance(shape, Capsule):
+        r, h = shape.radius(), shape.length()
+        return np.concatenate([r * ball + [0, 0, -h / 2], r * ball + [0, 0, h / 2]])
+    return None
+
+
+def robot_outlines(robot, model_file=None) -> list[tuple[int, np.ndarray, tuple]]:
+    """Return [(link index, outline points p_L (k, 3) [m] in the link frame, rgba)] per visual.
+
+    The visuals are the illustration geometries of the robot's model file (default: the file
+    the RobotModel was loaded from); unsupported shapes (meshes) are skipped with a warning.
+    """
+    from pydrake.geometry import Rgba, Role, SceneGraph
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import BodyIndex
+
+    source = model_file or getattr(robot, "model_file", None)
+    if source is None or not Path(source).is_file():
+        raise FileNotFoundError(f"model file not found: {source}")
+    plant = MultibodyPlant(0.0)
+    scene_graph = SceneGraph()
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    Parser(plant).AddModels(str(source))
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    link_of = {name: i for i, name in enumerate(robot.link_names)}
+    default = Rgba(0.9, 0.9, 0.9, 1.0)
+    out = []
+    for b in range(plant.num_bodies()):
+        body = plant.get_body(BodyIndex(b))
+        frame = plant.GetBodyFrameIdIfExists(body.index())
+        if frame is None or body.name() not in link_of:
+            continue
+        for gid in inspector.GetGeometries(frame, Role.kIllustration):
+            shape = inspector.GetShape(gid)
+            pts = _shape_points(shape)
+            if pts is None:
+                _log.warning("snapshots: %s of %s not drawn", type(shape).__name__, body.name())
+                continue
+            X_LG = inspector.GetPoseInFrame(gid)
+            p_L = pts @ X_LG.rotation().matrix().T + X_LG.translation()
+            props = inspector.GetIllustrationProperties(gid)
+            c = props.GetPropertyOrDefault("phong", "diffuse", default)
+            out.append((link_of[body.name()], p_L, (c.r(), c.g(), c.b(), c.a())))
+    return out
+
+
+def plot_snapshots(
+    log, path, robot, *, times=None, count: int = 8, outlines=None, ground_height: float = 0.0
+) -> Path:
+    """Save Fig. 7: side views (x, z [m]) of the robot at several instants t [s] of the log.
+
+    log: a dict (or log.npz) with "t" (T,) [s] and "x" (T, 12+N) paper configurations, and
+    optionally "com" (T, 3) [m] (drawn as a dot). times: the instants [s] (each snapped to the
+    nearest sample); default: count instants spread evenly from the first to the last sample.
+    outlines: robot_outlines(robot) if already computed. ground_height [m]: the ground line.
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Polygon
+
+    t = np.asarray(log["t"], dtype=float).reshape(-1)
+    X = np.asarray(log["x"], dtype=float)
+    if t.size == 0 or X.ndim != 2 or X.shape[0] != t.size:
+        raise ValueError(f"log must have t (T,) and x (T, 12+N) with T > 0, got {X.shape}")
+    if X.shape[1] != robot.num_positions:
+        raise ValueError(f"log x has {X.shape[1]} columns, the robot needs {robot.num_positions}")
+    if times is None:
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
+            raise ValueError(f"count must be an int >= 1, got {count!r}")
+        idx = np.unique(np.round(np.linspace(0, t.size - 1, int(count))).astype(int))
+    else:
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+        if times.size == 0 or not np.all(np.isfinite(times)):
+            raise ValueError(f"times must be finite instants [s], got {times!r}")
+        if times.min() < t[0] - 1e-9 or times.max() > t[-1] + 1e-9:
+            raise ValueError(f"times must lie in the log's [{t[0]:g}, {t[-1]:g}] s")
+        idx = np.abs(t[None, :] - times[:, None]).argmin(axis=1)
+    outlines = robot_outlines(robot) if outlines is None else outlines
+    com = np.asarray(log["com"], dtype=float) if "com" in log else None
+
+    shapes = []  # per snapshot: [(depth y, hull (k, 2), rgba)]
+    for i in idx:
+        kin = robot.kinematics(X[i])
+        items = []
+        for link, p_L, rgba in outlines:
+            p_W = kin.p_WL[link] + p_L @ kin.R_WL[link].T
+            items.append((float(p_W[:, 1].mean()), convex_hull_2d(p_W[:, [0, 2]]), rgba))
+        shapes.append(items)
+    lo = min(h[:, 1].min() for items in shapes for _, h, _ in items)
+    hi = max(h[:, 1].max() for items in shapes for _, h, _ in items)
+    spans = [np.concatenate([h[:, 0] for _, h, _ in items]) for items in shapes]
+    width = max(float(xs.max() - xs.min()) for xs in spans)  # the widest snapshot [m]
+    half = 0.5 * width + 0.04  # [m] each panel's half width around the robot
+    g = float(ground_height)
+    top = max(hi, g) + 0.05
+    bottom = min(lo, g) - 0.05
+
+    n = len(idx)
+    aspect = (top - bottom) / (2 * half)
+    fig = Figure(figsize=(min(1.7 * n, 16.0), min(1.7 * n, 16.0) / n * aspect + 0.9))
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for k, (ax, i, items, xs) in enumerate(zip(axes, idx, shapes, spans, strict=True)):
+        xc = 0.5 * (xs.min() + xs.max())
+        ax.axhspan(bottom, g, color="0.85", lw=0)
+        ax.axhline(g, color="0.3", lw=0.8)
+        # Painter's order: far (large y, the robot's left) first, near (right side) on top.
+        for _, hull, rgba in sorted(items, key=lambda it: -it[0]):
+            face = rgba[:3]
+            edge = tuple(0.55 * c for c in face)
+            ax.add_patch(Polygon(hull, closed=True, fc=face, ec=edge, lw=0.4, alpha=rgba[3]))
+        if com is not None:
+            ax.plot(com[i, 0], com[i, 2], "o", ms=3.5, color="tab:orange", mec="k", mew=0.4)
+        ax.set_xlim(xc - half, xc + half)
+        ax.set_ylim(bottom, top)
+        ax.set_aspect("equal", adjustable="box")  # keeps the limits set above
+        ax.set_title(f"t = {t[i]:.2f} s", fontsize="small")
+        ax.set_xlabel("x [m]", fontsize="small")
+        ax.tick_params(labelsize="x-small")
+        ax.locator_params(axis="x", nbins=3)
+        if k == 0:
+            ax.set_ylabel("z [m]", fontsize="small")
+        else:
+            ax.tick_params(labelleft=False)
+    fig.suptitle("Snapshots of the walk, side view (cf. paper Fig. 7)", fontsize="medium")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
