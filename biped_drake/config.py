@@ -132,6 +132,7 @@ class GaitConfig:
     max_step_length: float = 0.3  # [m] bound on |landing x - support x| of the planner
     first_support: str = "right"  # foot that supports the first step: "right" or "left"
     ramp_steps: int = 3  # the step length ramps up to v T over this many steps (0: none)
+    disturbance_gain: float = 0.5  # DIPM disturbance estimate filter gain (0: the paper's)
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -173,6 +174,7 @@ class GaitConfig:
         n = self.ramp_steps
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 20:
             raise ConfigError(p + "ramp_steps", f"must be an integer in [0, 20], got {n!r}")
+        _in_range(p + "disturbance_gain", self.disturbance_gain, 0.0, 1.0, hi_open=True)
 
 
 @dataclass
@@ -181,8 +183,8 @@ class PostureConfig:
 
     kp_com: list[float] = field(default_factory=lambda: [64.0, 64.0, 225.0])  # [1/s^2]
     kd_com: list[float] = field(default_factory=lambda: [16.0, 16.0, 30.0])  # [1/s]
-    kp_att: list[float] = field(default_factory=lambda: [225.0, 225.0, 100.0])  # [1/s^2]
-    kd_att: list[float] = field(default_factory=lambda: [30.0, 30.0, 20.0])  # [1/s]
+    kp_att: list[float] = field(default_factory=lambda: [64.0, 64.0, 32.0])  # [1/s^2]
+    kd_att: list[float] = field(default_factory=lambda: [12.0, 12.0, 8.6])  # [1/s]
     weights: list[float] = field(default_factory=lambda: [1.0] * 6)  # diag of C1 (Eq 26)
     eps: float = 1e-3  # [-] weight of the left/right balance term (Eq 24)
     zmp_margin: float = 0.01  # [m] shrinks the ZMP box half-sizes d_x, d_y of each sole

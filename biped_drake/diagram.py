@@ -218,7 +218,10 @@ def build_walking_diagram(
     plant = builder.AddSystem(make_plant(config, robot))
     plant.set_name("plant")
     planner = builder.AddSystem(
-        FootstepPlanner(robot, setup.legs, setup.schedule, setup.planner, setup.initial_plan)
+        FootstepPlanner(
+            robot, setup.legs, setup.schedule, setup.planner, setup.initial_plan,
+            disturbance_gain=config.gait.disturbance_gain,
+        )  # fmt: skip
     )
     planner.set_name("footstep_planner")
     foot = robot.feet[0]

@@ -405,6 +405,21 @@ def _motion_constants(kin: Kinematics):
     return kin.mask[:, 3:], np.concatenate([[0] * 3, kin.col_link]).astype(int)
 
 
+def motion_bias(kin: Kinematics, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return (V, A0) (L,6) each: link spatial velocities and accelerations at vdot = 0.
+
+    World-origin coordinates, angular first, no gravity (Eqs 52-56 with qdd = 0): A0_i is
+    Jdot_i v, the velocity-product part of the link acceleration.
+    """
+    L, nv = kin.mask.shape
+    mask3, a_index = _motion_constants(kin)
+    Jf = kin.link_jacobians.reshape(6 * L, nv)
+    V = (Jf @ v).reshape(L, 6)
+    crm = (V @ _CRM).reshape(L, 6, 6)
+    c = np.einsum("kij,jk->ki", crm.take(a_index, axis=0), kin.S[:, 3:] * v[3:])
+    return V, mask3 @ c
+
+
 def rnea(
     kin: Kinematics,
     v: np.ndarray,

@@ -73,10 +73,23 @@ def find_legs(robot: RobotModel) -> dict[int, Leg]:
 def foot_jacobian(robot: RobotModel, kin: Kinematics, foot: Foot) -> np.ndarray:
     """Return J (6, 6+N): [angular velocity; velocity of the sole center] of a foot, in W."""
     _, p_WS = robot.foot_pose(kin, foot)
+    J_link = kin.link_jacobians[foot.link]  # world-origin spatial Jacobian of the link
     J = np.empty((6, robot.num_velocities))
-    J[:3] = kin.S[:3] * kin.mask[foot.link]
-    J[3:] = dynamics.point_jacobians(kin, np.array([foot.link]), p_WS[None])[0]
+    J[:3] = J_link[:3]
+    # v_p = v_Wo + omega x p  ->  J_lin = J_link_lin - [p x] J_ang.
+    J[3:] = J_link[3:] - _skew3(p_WS) @ J_link[:3]
     return J
+
+
+def _skew3(p: np.ndarray) -> np.ndarray:
+    x, y, z = p
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
@@ -124,27 +137,15 @@ def solve_leg_ik(
 
 def spatial_velocities_and_bias(kin: Kinematics, v: np.ndarray):
     """Return (V (L,6), A0 (L,6)): link spatial velocities and accelerations at vdot = 0."""
-    S, mask = kin.S, kin.mask
-    Sv = S * v
-    V = mask @ Sv.T
-    nv = v.shape[0]
-    c = np.zeros((nv, 6))
-    c[0, 3:] = dynamics.cross(v[0:3], v[3:6])
-    if nv > 6:
-        Vc = V[kin.col_link]
-        Sj = Sv[:, 6:].T
-        c[6:, :3] = dynamics.cross(Vc[:, :3], Sj[:, :3])
-        c[6:, 3:] = dynamics.cross(Vc[:, :3], Sj[:, 3:]) + dynamics.cross(Vc[:, 3:], Sj[:, :3])
-    return V, mask @ c
+    return dynamics.motion_bias(kin, v)
 
 
 def point_bias_acceleration(V: np.ndarray, A0: np.ndarray, p_W: np.ndarray) -> np.ndarray:
     """Return Jdot v (6,) = [angular acc; classical acc of the body point at p_W] for vdot = 0."""
     w, v_o = V[:3], V[3:]
     alpha, a_o = A0[:3], A0[3:]
-    cross = dynamics.cross
-    v_p = v_o + cross(w, p_W)
-    return np.concatenate([alpha, a_o + cross(alpha, p_W) + cross(w, v_p)])
+    v_p = v_o + _cross3(w, p_W)
+    return np.concatenate([alpha, a_o + _cross3(alpha, p_W) + _cross3(w, v_p)])
 
 
 class WholeBodyForceControl:
@@ -175,12 +176,11 @@ class WholeBodyForceControl:
         kin = robot.kinematics(x)
         H = robot.mass_matrix(x, kin)
         b = robot.bias(x, v, kin, self.gravity)
-        V, A0 = spatial_velocities_and_bias(kin, v)
+        V, A0 = dynamics.motion_bias(kin, v)
         nv = self.nv
-        rows, rhs = [H[:6]], [None]
         uE = np.zeros(nv)  # generalized force of the wrench references, K W
         servo = np.ones(self.N, dtype=bool)
-        J_support = {}
+        J_support, J_rows, rhs = {}, [], []
         for side, W in support.items():
             leg = self.legs[side]
             J = foot_jacobian(robot, kin, leg.foot)
@@ -188,21 +188,23 @@ class WholeBodyForceControl:
             uE += J[:3].T @ W[3:] + J[3:].T @ W[:3]  # W = [f; n], J = [angular; linear]
             _, p_WS = robot.foot_pose(kin, leg.foot)
             bias = point_bias_acceleration(V[leg.foot.link], A0[leg.foot.link], p_WS)
-            rows.append(J)
+            J_rows.append(J)
             rhs.append(-sole_damping * (J @ v) - bias)
             servo[leg.joints] = False
-        rhs[0] = uE[:6] - b[:6]
-        idx = np.nonzero(servo)[0]
-        E = np.zeros((idx.size, nv))
-        E[np.arange(idx.size), 6 + idx] = 1.0
-        rows.append(E)
-        rhs.append(qdd_servo[idx])
-        A = np.vstack(rows)
-        r = np.concatenate(rhs)
-        if A.shape[0] == nv:
-            vdot = np.linalg.solve(A, r)
+        # Unknowns: base and support-leg accelerations; the servo joints' are given. The
+        # servo columns do not move a support sole (other branches of the tree), so only the
+        # base rows (Eq 7, first 6) see them.
+        known = 6 + np.nonzero(servo)[0]
+        unknown = np.concatenate([np.arange(6), 6 + np.nonzero(~servo)[0]])
+        vdot = np.empty(nv)
+        vdot[known] = qdd_servo[known - 6]
+        A = np.vstack([H[:6]] + J_rows)
+        r = np.concatenate([uE[:6] - b[:6]] + rhs) - A[:, known] @ vdot[known]
+        A_u = A[:, unknown]
+        if A_u.shape[0] == A_u.shape[1]:
+            vdot[unknown] = np.linalg.solve(A_u, r)
         else:
-            vdot = np.linalg.lstsq(A, r, rcond=None)[0]
+            vdot[unknown] = np.linalg.lstsq(A_u, r, rcond=None)[0]
         tau = (H[6:] @ vdot + b[6:] - uE[6:]) + robot.damping * v[6:]
         if wrench_feedback:
             for side, dW in wrench_feedback.items():

@@ -469,8 +469,34 @@ class FootPlacementPlanner:
         """Return the commanded DIPM states (2, 3) at t_k: rows x, y of [p_c, pdot_c, p_g]."""
         return np.stack([self.gait.sagittal(k), self.gait.lateral(k)])
 
-    def next_landing(self, k, p_c, pdot_c, p_g) -> np.ndarray:
-        """Return the world-xy landing point (2,) [m] that becomes the support point of step k+1."""
+    def predict(self, p_c, pdot_c, p_g, u) -> np.ndarray:
+        """Return Eq 38's next DIPM state (2, 3) [p_c, pdot_c, p_g] per plane (rows x, y)."""
+        x = np.stack([_array("p_c", p_c, (2,)), _array("pdot_c", pdot_c, (2,)),
+                      _array("p_g", p_g, (2,))], axis=-1)  # fmt: skip
+        return x @ self.A.T + np.outer(_array("u", u, (2,)), self.B)
+
+    def compensation(self, w_hat) -> np.ndarray:
+        """Return input offsets (2,) [m] that cancel a constant step disturbance's COM error.
+
+        With x(k+1) = A x(k) + B u(k) + w and the Eq 39 feedback, a constant w leaves the
+        steady error e = (I - A_cl)^-1 (B u_d + w); u_d = -(M w)_0 / (M B)_0 with
+        M = (I - A_cl)^-1 makes its COM-position component zero (per plane). Extension of
+        the paper (its DIPM has no integral action): w_hat is estimated by the caller from
+        the one-step prediction residuals (`predict`).
+        """
+        w_hat = _array("w_hat", w_hat, (2, 3))
+        out = np.zeros(2)
+        for i in range(2):
+            A_cl = self.A + np.outer(self.B, self.gains[i])
+            M = np.linalg.inv(np.eye(3) - A_cl)
+            out[i] = -(M @ w_hat[i])[0] / (M @ self.B)[0]
+        return out
+
+    def next_landing(self, k, p_c, pdot_c, p_g, offset=(0.0, 0.0)) -> np.ndarray:
+        """Return the world-xy landing point (2,) [m] that becomes the support point of step k+1.
+
+        offset (2,) [m] is added before the clamp (e.g. `compensation`'s u_d).
+        """
         k = int(_step_index("k", k))
         p_c = _array("p_c", p_c, (2,))
         pdot_c = _array("pdot_c", pdot_c, (2,))
@@ -478,6 +504,7 @@ class FootPlacementPlanner:
         x = np.stack([p_c, pdot_c, p_g], axis=-1)  # (2, 3): rows x, y
         # Eq 39: p_g^ref = f . (x(k) - x^cmd(k)) + p_g^cmd(k+1), in each plane.
         u = np.sum(self.gains * (x - self.command(k)), axis=-1) + self.command(k + 1)[:, 2]
+        u = u + _array("offset", offset, (2,))
         if self.max_step_length is not None:
             u[0] = p_g[0] + np.clip(u[0] - p_g[0], -self.max_step_length, self.max_step_length)
         if self.lateral_width is not None:

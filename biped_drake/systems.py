@@ -33,7 +33,10 @@ PLAN_P_STANCE = slice(2, 5)  # stance sole center at the step's touchdown [m], W
 PLAN_P_SWING0 = slice(5, 8)  # swing sole center at the step's touchdown [m], W
 PLAN_P_LAND = slice(8, 11)  # landing point of the swing foot (Eq 39) [m], W
 PLAN_COM0 = slice(11, 17)  # COM position and velocity at the touchdown [m, m/s], W
-PLAN_SIZE = 17
+PLAN_X3 = slice(17, 23)  # DIPM state [p_c, pdot_c, p_g] (x rows, then y) at the touchdown
+PLAN_U = slice(23, 25)  # the landing command given at the touchdown (x, y) [m]
+PLAN_W_HAT = slice(25, 31)  # estimated constant step disturbance of Eq 38 (x, then y)
+PLAN_SIZE = 31
 
 
 def other(side: int) -> int:
@@ -112,8 +115,12 @@ class FootstepPlanner(LeafSystem):
         planner: pendulum.FootPlacementPlanner,
         initial_plan: np.ndarray,
         ground_height: float = 0.0,
+        disturbance_gain: float = 0.0,
     ):
         super().__init__()
+        if not 0.0 <= disturbance_gain < 1.0:
+            raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
+        self.disturbance_gain = float(disturbance_gain)
         self.robot, self.legs, self.schedule, self.planner = robot, legs, schedule, planner
         self.rs = RobotState(robot)
         self.ground_height = float(ground_height)
@@ -147,8 +154,21 @@ class FootstepPlanner(LeafSystem):
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
         p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
         p_st[2] = p_sw[2] = self.ground_height
-        land = self.planner.next_landing(ph.step, p_c[:2], v_c[:2], p_st[:2])
+        # Disturbance estimate (extension, gain 0 = the paper's DIPM): the residual of Eq 38's
+        # one-step prediction from the previous touchdown, low-pass filtered; sagittal plane
+        # only (the lateral residual alternates with the support side).
+        w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
+        if ph.step > 0 and self.disturbance_gain > 0.0:
+            x3_prev = old[PLAN_X3].reshape(2, 3)
+            pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], old[PLAN_U])
+            x3_now = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1)
+            w_hat[0] += self.disturbance_gain * ((x3_now - pred)[0] - w_hat[0])
+        offset = self.planner.compensation(w_hat)
+        land = self.planner.next_landing(ph.step, p_c[:2], v_c[:2], p_st[:2], offset)
         plan = np.zeros(PLAN_SIZE)
+        plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
+        plan[PLAN_U] = land
+        plan[PLAN_W_HAT] = w_hat.ravel()
         plan[PLAN_STEP], plan[PLAN_STANCE] = ph.step, stance
         plan[PLAN_P_STANCE], plan[PLAN_P_SWING0] = p_st, p_sw
         plan[PLAN_P_LAND] = [land[0], land[1], self.ground_height]

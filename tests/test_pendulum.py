@@ -653,3 +653,28 @@ def test_ramped_gait_without_ramp_is_the_periodic_gait():
     for bad in (-1, 1.5, True):
         with pytest.raises(ValueError, match="ramp_steps"):
             RampedGait(OMEGA, T, velocity=0.3, ramp_steps=bad)
+
+
+def test_disturbance_compensation_removes_steady_com_error():
+    """A constant step disturbance leaves a COM offset (~25x, the DIPM's sensitivity); the
+    compensation with the estimated disturbance drives the touchdown COM error to zero."""
+    gait = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=0.0)
+    planner = FootPlacementPlanner(gait)
+    w = np.array([[2e-4, 3e-4, -6e-4], [0.0, 0.0, 0.0]])  # [m, m/s, m] per step, x plane
+
+    def run(gain, steps=40):
+        x = planner.command(0).copy()
+        w_hat = np.zeros((2, 3))
+        prev = None
+        for k in range(steps):
+            if prev is not None and gain > 0:
+                resid = x - planner.predict(*prev)
+                w_hat += gain * (resid - w_hat)
+            u = planner.next_landing(k, x[:, 0], x[:, 1], x[:, 2], planner.compensation(w_hat))
+            prev = (x[:, 0], x[:, 1], x[:, 2], u)
+            x = planner.predict(x[:, 0], x[:, 1], x[:, 2], u) + w
+        return x - planner.command(steps)
+
+    e_paper, e_comp = run(0.0), run(0.5)
+    assert abs(e_paper[0, 0]) > 5e-3  # several mm: the amplified disturbance
+    assert abs(e_comp[0, 0]) < 1e-9  # zero to rounding (exact linear model)

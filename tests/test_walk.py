@@ -11,9 +11,12 @@ from biped_drake.config import WalkConfig
 from biped_drake.diagram import build_walking_diagram, run_walk
 from biped_drake.report import compute_metrics
 
+PLANTS = ["impulse", "drake"]  # the paper's simulator and MultibodyPlant (SAP), issue 6
 
-def walk(duration, velocity=0.25, step_period=0.5):
+
+def walk(duration, velocity=0.25, step_period=0.5, plant="impulse"):
     config = WalkConfig()
+    config.plant = plant
     config.duration = duration
     config.gait.velocity = velocity
     config.gait.step_period = step_period
@@ -23,9 +26,9 @@ def walk(duration, velocity=0.25, step_period=0.5):
     return wd, log, compute_metrics(log, wall)
 
 
-@pytest.fixture(scope="module")
-def default_walk():
-    return walk(10.0)
+@pytest.fixture(scope="module", params=PLANTS)
+def default_walk(request):
+    return walk(10.0, plant=request.param)
 
 
 def test_diagram_has_no_algebraic_loop():
@@ -75,27 +78,22 @@ def check_stable(log, m, velocity):
     assert np.all(np.isfinite(log["x"]))
 
 
-ZMP_GAP = pytest.mark.xfail(
-    strict=True,
-    reason="known gap: at 0.4 m/s and 0.6 s/step the ZMP leaves the sole by ~1 cm",
+COMMANDS = [(0.0, 0.5), (0.4, 0.5), (0.25, 0.4), (0.25, 0.6), (0.4, 0.4), (0.4, 0.6), (0.1, 0.45)]
+SAP_ZMP_GAP = pytest.mark.xfail(
+    strict=True, reason="known gap: on the SAP plant at 0.4 m/s, 0.6 s/step the ZMP leaves the sole"
 )
+CASES = [
+    pytest.param(v, T, plant, marks=SAP_ZMP_GAP if (plant, v, T) == ("drake", 0.4, 0.6) else ())
+    for plant in PLANTS
+    for v, T in COMMANDS
+]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "velocity, step_period",
-    [
-        (0.0, 0.5),
-        (0.4, 0.5),
-        (0.25, 0.4),
-        (0.25, 0.6),
-        (0.4, 0.4),
-        pytest.param(0.4, 0.6, marks=ZMP_GAP),
-        (0.1, 0.45),
-    ],
-)
-def test_walks_over_command_range(velocity, step_period):
-    """Velocities in 0-0.4 m/s and step periods in 0.4-0.6 s walk stably for 8 s."""
-    _, log, m = walk(8.0, velocity, step_period)
+@pytest.mark.parametrize("velocity, step_period, plant", CASES)
+def test_walks_over_command_range(velocity, step_period, plant):
+    """Velocities in 0-0.4 m/s and step periods in 0.4-0.6 s pass the default walk's
+    acceptance (10 s: no fall, speed, COM tracking over the last 5 s, ZMP inside, drift)."""
+    _, log, m = walk(10.0, velocity, step_period, plant)
     check_stable(log, m, velocity)
     assert m["zmp_margin_min"] > 0.0, m["zmp_margin_min"]
