@@ -45,18 +45,10 @@ import numpy as np
 
 def _random_states(robot, num: int, seed: int):
     """Return [(x, v, q_drake, v_drake)]: seeded random paper states and their Drake twins."""
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RotationMatrix
-
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(num):
-        quat = rng.normal(size=4)
-        A = RotationMatrix(Quaternion(quat / np.linalg.norm(quat))).matrix()
-        x = np.concatenate(
-            [rng.normal(size=3), A.ravel(), rng.uniform(-1.5, 1.5, robot.num_joints)]
-        )
-        v = rng.normal(size=robot.num_velocities)
+        x, v = robot.random_state(rng)
         q_d, v_d = robot.to_drake(x, v)
         out.append((x, v, q_d, v_d))
     return out

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -40,6 +39,7 @@ from biped_drake.config import WalkConfig
 from biped_drake.drake_plant import DrakePlant
 from biped_drake.report import compute_metrics
 from biped_drake.robot import RobotModel
+from biped_drake.scripting import ScriptParser, positive, positive_int
 
 PLANTS = ("impulse", "drake")
 SUPPORT_LOAD = 0.05  # a supporting foot carries more than this fraction of the weight
@@ -156,39 +156,12 @@ def table(results: dict) -> str:
     return "\n".join(lines)
 
 
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser that reports a bad command line in one line and exits with status 2."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Return the command-line parser (errors: one line, exit status 2)."""
-    p = _Parser(prog="walk.py", description=__doc__.splitlines()[0])
-    p.add_argument("--duration", type=_positive_float, default=10.0, help="simulated s (10)")
+    p = ScriptParser(prog="walk.py", description=__doc__.splitlines()[0])
+    p.add_argument("--duration", type=positive, default=10.0, help="simulated s (10)")
     p.add_argument(
-        "--repeat", type=_positive_int, default=1, help="runs per plant, best wall time kept (1)"
+        "--repeat", type=positive_int, default=1, help="runs per plant, best wall time kept (1)"
     )
     p.add_argument(
         "--plants", nargs="+", choices=PLANTS, default=list(PLANTS), help="plants to walk (both)"

@@ -404,6 +404,15 @@ class RobotModel:
         th = np.zeros(self.num_joints) if theta is None else np.asarray(theta, float)
         return np.concatenate([np.asarray(p_B, float), np.eye(3).ravel(), th])
 
+    def random_state(self, rng: np.random.Generator, joint_range: float = 1.5):
+        """Return a seeded random paper state (x, v): any attitude, joints in +-joint_range."""
+        quat = rng.normal(size=4)
+        A = _rotation_from_quat(quat / np.linalg.norm(quat))
+        x = np.concatenate(
+            [rng.normal(size=3), A.ravel(), rng.uniform(-joint_range, joint_range, self.num_joints)]
+        )
+        return x, rng.normal(size=self.num_velocities)
+
     def check_x(self, x) -> np.ndarray:
         """Return x validated: shape (12+N,), finite, A_B a rotation (to 1e-6)."""
         x = _vector("x", x, self.num_positions)

@@ -48,6 +48,7 @@ from biped_drake import model_path
 from biped_drake.drake_plant import DrakePlant
 from biped_drake.plant import ImpulsePlant
 from biped_drake.robot import RobotModel
+from biped_drake.scripting import ScriptParser, nonnegative, positive
 
 H = 2.0**-10  # [s] the plants' time step (WalkConfig's default)
 G = 9.81  # [m/s^2]
@@ -254,31 +255,10 @@ def figure(path: Path, drops, slides, walks) -> Path:
 
 
 # ---------------------------------------------------------------------- command line
-class _Parser(argparse.ArgumentParser):
-    """ArgumentParser that reports a bad command line in one line and exits with status 2."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _number(lo: float, lo_open: bool):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not math.isfinite(value) or (value <= lo if lo_open else value < lo):
-            bound = ">" if lo_open else ">="
-            raise argparse.ArgumentTypeError(f"must be finite and {bound} {lo:g}, got {text!r}")
-        return value
-
-    return parse
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Return the command-line parser (errors: one line, exit status 2)."""
-    pos, nonneg = _number(0.0, True), _number(0.0, False)
-    p = _Parser(prog="compare_plants.py", description=__doc__.splitlines()[0])
+    pos, nonneg = positive, nonnegative
+    p = ScriptParser(prog="compare_plants.py", description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=Path("results/compare_plants"), help="output folder")
     p.add_argument("--box-drop", type=pos, default=0.1, help="box drop height [m] (0.1)")
     p.add_argument("--biped-drop", type=pos, default=0.02, help="biped drop height [m] (0.02)")

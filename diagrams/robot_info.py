@@ -95,19 +95,8 @@ def resolve_model(arg: str | None) -> Path:
 
 def random_states(robot, num: int, seed: int):
     """Return [(x, v)]: seeded random paper states (any attitude, joints within +-1.5 rad)."""
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RotationMatrix
-
     rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(num):
-        quat = rng.normal(size=4)
-        A = RotationMatrix(Quaternion(quat / np.linalg.norm(quat))).matrix()
-        x = np.concatenate(
-            [rng.normal(size=3), A.ravel(), rng.uniform(-1.5, 1.5, robot.num_joints)]
-        )
-        out.append((x, rng.normal(size=robot.num_velocities)))
-    return out
+    return [robot.random_state(rng) for _ in range(num)]
 
 
 def compare_with_plant(robot, states) -> dict:

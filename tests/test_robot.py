@@ -360,3 +360,13 @@ def test_sphere_contact_points(tmp_path):
     assert r.contact_radius.tolist() == [0.1]
     assert r.contact_p_L.tolist() == [[0.0, 0.0, 0.1]]
     assert r.feet == []
+
+
+def test_random_state_is_valid_and_seeded():
+    """random_state gives a valid paper state (A_B a rotation) and repeats for one seed."""
+    r = RobotModel.from_file(model_path("biped14.urdf"))
+    x1, v1 = r.random_state(np.random.default_rng(3))
+    x2, v2 = r.random_state(np.random.default_rng(3))
+    assert np.array_equal(x1, x2) and np.array_equal(v1, v2)
+    r.check_x(x1)  # raises if A_B is not a rotation
+    assert v1.shape == (r.num_velocities,) and np.all(np.abs(x1[12:]) <= 1.5)
