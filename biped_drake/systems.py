@@ -310,11 +310,15 @@ class LegController(LeafSystem):
         p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
         p_ref = pendulum.swing_position(p0, p1, self.swing_height, m)
         v_ref = pendulum.swing_velocity(p0, p1, self.swing_height, m, self.schedule.swing_duration)
-        theta_ref = ref.get_value()[: self.N].copy()
+        old = ref.get_value()
+        theta_ref = old[: self.N].copy()
+        # Warm start: the previous reference extrapolated to now (Newton then needs ~1 step).
+        dt = context.get_time() - old[3 * self.N]
+        guess = theta_ref + old[self.N : 2 * self.N] * dt
         x_guess = x.copy()
-        x_guess[12 + swing.joints] = theta_ref[swing.joints]
+        x_guess[12 + swing.joints] = guess[swing.joints]
         x_ik, _, err = solve_leg_ik(
-            self.robot, x_guess, swing, np.eye(3), p_ref, tol=1e-9, max_iter=8
+            self.robot, x_guess, swing, np.eye(3), p_ref, tol=1e-7, max_iter=8
         )
         self.max_ik_error = max(self.max_ik_error, err)
         theta_ref[swing.joints] = x_ik[12 + swing.joints]
@@ -325,7 +329,6 @@ class LegController(LeafSystem):
         thetadot_ref[swing.joints] = np.linalg.solve(J[:, swing.cols], V_ref - J[:, :6] @ v[:6])
         # Feedforward acceleration: backward difference of the velocity reference (zero on
         # the first swing tick).
-        old = ref.get_value()
         period = self.schedule.time_step * self.control_ticks
         thetaddot_ref = np.zeros(self.N)
         if m > 0.0:
