@@ -219,7 +219,11 @@ def build_walking_diagram(
     plant.set_name("plant")
     planner = builder.AddSystem(
         FootstepPlanner(
-            robot, setup.legs, setup.schedule, setup.planner, setup.initial_plan,
+            robot,
+            setup.legs,
+            setup.schedule,
+            setup.planner,
+            setup.initial_plan,
             disturbance_gain=config.gait.disturbance_gain,
         )  # fmt: skip
     )
