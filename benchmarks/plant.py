@@ -1,16 +1,24 @@
-"""Benchmark: wall time per simulated second, ImpulsePlant vs MultibodyPlant (SAP), biped standing.
+"""Benchmark: wall time per plant step, ImpulsePlant vs DrakePlant (MultibodyPlant, SAP), one run.
 
-The biped (models/biped20.urdf) stands on flat ground from rest under a joint PD hold at
-zero angles (Kp 150 N m/rad, Kd 1 N m s/rad, a C++ AffineSystem on both sides), at the same
-time step (2^-10 s) and with the same contact points (the 8 sole corners per foot; small
-spheres at the box vertices for MultibodyPlant, `biped_drake.verify.add_sap_plant`) and the
-same friction. Both diagrams are built, initialized and warmed up for --warmup s, then the
-wall time of --duration s of simulation is measured, --repeat times each, interleaved, and
-the best run of each is kept. Printed: wall time per simulated second of each plant, their
-ratio (ImpulsePlant / MultibodyPlant; the issue's target is <= 1.0) and how the ImpulsePlant
-solved its contact steps. --profile prints a cProfile of the ImpulsePlant run.
+Standing: the biped (models/biped20.urdf) stands on flat ground from rest under a joint PD
+hold at zero angles (Kp 150 N m/rad, Kd 1 N m s/rad: `biped_drake.verify.add_joint_pd`, one
+C++ AffineSystem on the paper state, wired identically to both plants), at the same time
+step (2^-10 s), with the same contact points (the 8 sole corners per foot; DrakePlant puts
+1 mm spheres at them) and the same friction (0.8). Walking (unless --no-walk): the default
+walking diagram (`biped_drake.diagram.build_walking_diagram`, WalkConfig defaults) on each
+plant (`config.plant` "impulse" / "drake"): the same controllers, so the difference of the
+two times is the difference of the plants.
 
-    python benchmarks/plant.py [--duration 2] [--repeat 3] [--profile]
+Each diagram is built, initialized and advanced --warmup s (walking: --walk-warmup s, past
+the start of the first step); then --batches batches of --batch s (walking: --walk-batch s)
+are timed, alternating between the two plants, and the median batch of each is reported as
+CPU time (this process: robust to other load on a shared machine) and wall time per plant
+step [us], with the ratio ImpulsePlant / DrakePlant (the issue's target: <= 1.0) of the
+medians and the median of the per-batch ratios. Also printed: how ImpulsePlant solved its
+contact steps in the timed batches (`ImpulsePlant.solver_stats`). --profile prints a
+cProfile of one standing ImpulsePlant batch.
+
+    python benchmarks/plant.py [--batch 0.125] [--batches 15] [--no-walk] [--profile]
 """
 
 from __future__ import annotations
@@ -28,12 +36,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from biped_drake import model_path
+from biped_drake.drake_plant import DrakePlant
 from biped_drake.plant import ImpulsePlant
 from biped_drake.robot import RobotModel
-from biped_drake.verify import add_joint_pd, add_sap_plant, paper_pd_rows, sap_pd_rows
+from biped_drake.verify import add_joint_pd
 
 H = 2.0**-10  # [s]
-KP, KD = 150.0, 1.0
+KP, KD = 150.0, 1.0  # [N m/rad], [N m s/rad]: Kd h / I < 2 on the lightest joint
 FRICTION = 0.8
 
 
@@ -44,13 +53,11 @@ def standing_state(robot):
     return robot.neutral_configuration(p_B=(0.0, 0.0, -low)), np.zeros(robot.num_velocities)
 
 
-def impulse_simulator(robot):
+def standing_simulator(robot, plant):
+    """Return (simulator, plant) of plant (either kind) under the joint PD hold, initialized."""
     builder = DiagramBuilder()
-    plant = builder.AddSystem(ImpulsePlant(robot, time_step=H, friction=FRICTION))
-    add_joint_pd(
-        builder, plant.GetOutputPort("state"), plant.get_input_port(), paper_pd_rows(robot),
-        KP, KD, np.zeros(robot.num_joints),
-    )  # fmt: skip
+    builder.AddSystem(plant)
+    add_joint_pd(builder, plant, KP, KD, np.zeros(robot.num_joints))
     sim = Simulator(builder.Build())
     plant.set_state(
         plant.GetMyMutableContextFromRoot(sim.get_mutable_context()), *standing_state(robot)
@@ -59,28 +66,72 @@ def impulse_simulator(robot):
     return sim, plant
 
 
-def sap_simulator(robot, file):
-    builder = DiagramBuilder()
-    plant, _ = add_sap_plant(builder, robot, file, H, FRICTION)
-    add_joint_pd(
-        builder, plant.get_state_output_port(), plant.get_actuation_input_port(),
-        sap_pd_rows(robot, plant), KP, KD, np.zeros(robot.num_joints),
-    )  # fmt: skip
-    sim = Simulator(builder.Build())
-    pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    q, v = robot.to_drake(*standing_state(robot))
-    plant.SetPositions(pc, q)
-    plant.SetVelocities(pc, v)
+def walking_simulator(kind: str):
+    """Return (simulator, plant) of the default walking diagram on plant `kind`, initialized."""
+    from biped_drake.config import WalkConfig
+    from biped_drake.diagram import build_walking_diagram
+
+    config = WalkConfig()
+    config.plant = kind
+    wd = build_walking_diagram(config)
+    sim = Simulator(wd.diagram)
+    context = sim.get_mutable_context()
+    robot = wd.setup.robot
+    wd.plant.set_state(
+        wd.plant.GetMyMutableContextFromRoot(context), wd.setup.x0, np.zeros(robot.num_velocities)
+    )
     sim.Initialize()
-    return sim, plant
+    return sim, wd.plant
 
 
-def timed(sim, duration) -> float:
-    """Return the wall time [s] of advancing sim by duration [s]."""
+def timed(sim, duration) -> tuple[float, float]:
+    """Return (CPU time, wall time) [s] of advancing sim by duration [s]."""
     t0 = sim.get_context().get_time()
-    start = time.perf_counter()
+    cpu, wall = time.process_time(), time.perf_counter()
     sim.AdvanceTo(t0 + duration)
-    return time.perf_counter() - start
+    return time.process_time() - cpu, time.perf_counter() - wall
+
+
+def compare(sims, warmup: float, batch: float, batches: int) -> dict:
+    """Warm up both simulators, then time alternating batches; return the per-step numbers."""
+    (sim_i, plant_i), (sim_s, _) = sims
+    timed(sim_i, warmup)
+    timed(sim_s, warmup)
+    stats0 = plant_i.solver_stats()
+    t_i, t_s = [], []
+    for _ in range(batches):
+        t_i.append(timed(sim_i, batch))
+        t_s.append(timed(sim_s, batch))
+    steps = round(batch / H)
+    stats = plant_i.solver_stats()
+    t_i, t_s = np.array(t_i), np.array(t_s)  # (batches, [cpu, wall])
+    med_i, med_s = np.median(t_i, axis=0), np.median(t_s, axis=0)
+    return dict(
+        impulse=1e6 * med_i / steps,  # [cpu, wall] us/step
+        drake=1e6 * med_s / steps,
+        ratio=med_i / med_s,
+        pair_ratio=np.median(t_i / t_s, axis=0),
+        solved={k: stats[k] - stats0[k] for k in stats},
+        steps=steps * batches,
+    )
+
+
+def report(title: str, r: dict) -> None:
+    print(title)
+    print("                   CPU time     wall time")
+    for label, key in (("ImpulsePlant", "impulse"), ("DrakePlant", "drake")):
+        cpu, wall = r[key]
+        print(f"  {label:14s} {cpu:8.1f} us   {wall:8.1f} us  per step")
+    print(
+        f"  ratio ImpulsePlant / DrakePlant: {r['ratio'][0]:.3f} (CPU), {r['ratio'][1]:.3f} "
+        f"(wall); median of per-batch ratios {r['pair_ratio'][0]:.3f}, "
+        f"{r['pair_ratio'][1]:.3f}; target <= 1.0"
+    )
+    s = r["solved"]
+    print(
+        f"  ImpulsePlant contact steps: {s['stick']} stick/separate shortcut, "
+        f"{s['active_set']} active set, {s['clarabel']} Clarabel, in {r['steps']} timed steps"
+    )
 
 
 class _Parser(argparse.ArgumentParser):
@@ -103,40 +154,44 @@ def _positive(kind):
 
 def main(argv=None) -> int:
     p = _Parser(description=__doc__.splitlines()[0])
-    p.add_argument("--duration", type=_positive(float), default=2.0, help="simulated [s] per run")
-    p.add_argument("--warmup", type=_positive(float), default=0.1, help="simulated [s] first")
-    p.add_argument("--repeat", type=_positive(int), default=3, help="runs per plant (best kept)")
-    p.add_argument("--profile", action="store_true", help="cProfile one ImpulsePlant run")
+    p.add_argument("--batch", type=_positive(float), default=0.125, help="standing [s] per batch")
+    p.add_argument("--batches", type=_positive(int), default=15, help="batches per plant")
+    p.add_argument("--warmup", type=_positive(float), default=0.1, help="standing [s] first")
+    p.add_argument("--walk-batch", type=_positive(float), default=0.125, help="walking [s]")
+    p.add_argument("--walk-batches", type=_positive(int), default=8, help="walking batches")
+    p.add_argument("--walk-warmup", type=_positive(float), default=0.75, help="walking [s]")
+    p.add_argument("--no-walk", action="store_true", help="skip the walking comparison")
+    p.add_argument("--profile", action="store_true", help="cProfile one ImpulsePlant batch")
     args = p.parse_args(argv)
-    file = model_path("biped20.urdf")
-    robot = RobotModel.from_file(file)
-    sim_i, plant_i = impulse_simulator(robot)
-    sim_s, plant_s = sap_simulator(robot, file)
-    timed(sim_i, args.warmup)
-    timed(sim_s, args.warmup)
-    stats0 = plant_i.solver_stats()
-    best_i = best_s = math.inf
-    for _ in range(args.repeat):
-        best_i = min(best_i, timed(sim_i, args.duration))
-        best_s = min(best_s, timed(sim_s, args.duration))
-    per_i, per_s = best_i / args.duration, best_s / args.duration
-    x, _ = plant_i.get_state(plant_i.GetMyContextFromRoot(sim_i.get_context()))
-    q = plant_s.GetPositions(plant_s.GetMyContextFromRoot(sim_s.get_context()))
-    steps = round(args.repeat * args.duration / H)
-    print(f"biped20 standing, PD hold, h = 2^-10 s, {args.duration} s x {args.repeat} runs")
-    print(f"  ImpulsePlant     {per_i:8.4f} s wall / s simulated ({1e6 * per_i * H:7.1f} us/step)")
-    print(f"  MultibodyPlant   {per_s:8.4f} s wall / s simulated ({1e6 * per_s * H:7.1f} us/step)")
-    print(f"  ratio ImpulsePlant / MultibodyPlant = {per_i / per_s:.3f}  (target <= 1.0)")
-    stats = plant_i.solver_stats()
-    print(
-        f"  ImpulsePlant contact steps: {stats['stick'] - stats0['stick']} exact shortcuts, "
-        f"{stats['clarabel'] - stats0['clarabel']} Clarabel solves in {steps} steps"
+    robot = RobotModel.from_file(model_path("biped20.urdf"))
+    stand = (
+        standing_simulator(robot, ImpulsePlant(robot, time_step=H, friction=FRICTION)),
+        standing_simulator(robot, DrakePlant(robot, time_step=H, friction=FRICTION)),
     )
-    print(f"  base height: ImpulsePlant {x[2]:.6f} m, MultibodyPlant {q[6]:.6f} m")
+    r = compare(stand, args.warmup, args.batch, args.batches)
+    report(
+        f"biped20 standing, joint PD hold, h = 2^-10 s: median of {args.batches} batches of "
+        f"{args.batch} s",
+        r,
+    )
+    (sim_i, plant_i), (sim_s, plant_s) = stand
+    x_i, _ = plant_i.get_state(plant_i.GetMyContextFromRoot(sim_i.get_context()))
+    x_s, _ = plant_s.get_state(plant_s.GetMyContextFromRoot(sim_s.get_context()))
+    print(f"  base height: ImpulsePlant {x_i[2]:.6f} m, DrakePlant {x_s[2]:.6f} m")
+    if not args.no_walk:
+        walk = (walking_simulator("impulse"), walking_simulator("drake"))
+        r = compare(walk, args.walk_warmup, args.walk_batch, args.walk_batches)
+        report(
+            f"default walk (same controllers), after {args.walk_warmup} s: median of "
+            f"{args.walk_batches} batches of {args.walk_batch} s",
+            r,
+        )
+        diff = r["impulse"][0] - r["drake"][0]
+        print(f"  difference (the plants' share): {diff:+.1f} us/step (CPU)")
     if args.profile:
         prof = cProfile.Profile()
         prof.enable()
-        timed(sim_i, args.duration)
+        timed(sim_i, args.batch)
         prof.disable()
         out = io.StringIO()
         pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(20)

@@ -24,11 +24,18 @@ for MultibodyPlant's actuation input); outputs "state" = [x; v] (18 + 2N), "foot
 (6 per foot, `robot.feet` order: [f (3) [N], n (3) [N m] about the sole center], world,
 impulse / h), "contact_impulses" (3 per candidate point, world [N s], zero when inactive),
 "contact_active" (per candidate point, 1.0 or 0.0). All outputs are functions of discrete
-state only (group 0: [x; v]; group 1: the last step's impulses, active flags, contact points
-and sole centers, from which foot_wrenches is computed), so no output depends on the input:
+state only (group 0: [x; v]; group 1: the last step's impulses, active flags and contact
+points, from which foot_wrenches is computed when read — each sole center is an affine
+combination of its box's vertices — plus the sole centers for feet without such a
+combination), so no output depends on the input:
 the plant has no direct feedthrough and a controller may read its state and feed torque
 back in the same step (same-time events read the pre-update state). The contact outputs
 describe the step that produced the current state (from t - h to t).
+
+Cost per step (benchmarks/plant.py): the dynamics (kinematics, H, b) come from the
+RobotModel, which memoizes the last x, so a controller reading the same state pays for them
+once; the contact problem is solved by `contact.ImpulseSolver` with each active point's link
+as its rigid group (the stick/separate shortcut, then the active set, then Clarabel).
 
 Explicit Euler and stiff joint gains: a joint PD (or damping) of gain Kd on a joint whose
 effective inertia is I is stable only for Kd h / I < 2; the lightest joints of biped20
@@ -86,7 +93,9 @@ class ImpulsePlant(LeafSystem):
     robot: a `biped_drake.robot.RobotModel`; time_step h [s] > 0; terrain: a
     `biped_drake.terrain.Terrain`; friction μ >= 0; restitution λ in [0, 1]; gravity (3,)
     [m/s^2] in W. stabilization (beta in [0, 0.25]) and slop [m] >= 0: the penetration
-    correction (`contact.penetration_bias`). stick_shortcut: see `contact.ImpulseSolver`.
+    correction (`contact.penetration_bias`). stick_shortcut, active_set, max_active_set,
+    max_iterations: see `contact.ImpulseSolver` (the active set's rigid groups are the
+    robot's links).
     """
 
     def __init__(
@@ -101,6 +110,8 @@ class ImpulsePlant(LeafSystem):
         stabilization: float = 0.1,
         slop: float = 1e-4,
         stick_shortcut: bool = True,
+        active_set: bool = True,
+        max_active_set: int = 3,
         max_iterations: int = 100,
     ):
         super().__init__()
@@ -119,7 +130,12 @@ class ImpulsePlant(LeafSystem):
             raise ValueError(f"slop must be finite and >= 0 [m], got {slop}")
         # ImpulseSolver validates friction (>= 0) and restitution ([0, 1]) with ValueError.
         self._solver = contact.ImpulseSolver(
-            friction, restitution, stick_shortcut=stick_shortcut, max_iterations=max_iterations
+            friction,
+            restitution,
+            stick_shortcut=stick_shortcut,
+            active_set=active_set,
+            max_active_set=max_active_set,
+            max_iterations=max_iterations,
         )
         self.robot = robot
         self.time_step = h
@@ -136,6 +152,7 @@ class ImpulsePlant(LeafSystem):
         self._damping = np.asarray(robot.damping, dtype=float).copy()
         self._links = np.asarray(robot.contact_links, dtype=int).copy()
         self._radius = np.asarray(robot.contact_radius, dtype=float).copy()
+        self._p_L = np.asarray(robot.contact_p_L, dtype=float).reshape(-1, 3, 1).copy()
         mc = self._links.shape[0]
         self._mc = mc
         # Flat-ground fast path of contact.contact_geometry (same results, fewer calls).
@@ -157,6 +174,7 @@ class ImpulsePlant(LeafSystem):
         on = self._foot_of_point >= 0
         self._foot_membership[self._foot_of_point[on], np.nonzero(on)[0]] = 1.0
         self._foot_center_L = np.array([foot.center_L for foot in feet], dtype=float).reshape(nf, 3)
+        self._center_weights = self._sole_center_weights()
         self._hP = np.zeros((12 + N, nv))  # h times the map v -> (dp_B, 0 (A_B), dtheta)
         self._hP[0:3, 0:3] = h * np.eye(3)
         self._hP[12:, 6:] = h * np.eye(N)
@@ -166,10 +184,9 @@ class ImpulsePlant(LeafSystem):
         self._eye3 = np.eye(3)
         # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
         # active flags (mc), candidate contact points (3 mc) [m] and sole centers (3 nf) [m]
-        # in W; foot_wrenches is computed from them when read.
+        # in W (the centers only when they are not an affine combination of the points,
+        # see _sole_center_weights); foot_wrenches is computed from them when read.
         self._info_size = 7 * mc + 3 * nf
-        self._info_zero = np.zeros(self._info_size)
-        self._no_points = np.zeros(0, dtype=int)
         self._sl_impulse = slice(0, 3 * mc)
         self._sl_active = slice(3 * mc, 4 * mc)
         self._sl_points = slice(4 * mc, 7 * mc)
@@ -190,6 +207,27 @@ class ImpulsePlant(LeafSystem):
         self.DeclareVectorOutputPort("contact_active", BasicVector(mc), self._calc_active, info)
         self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._step)
 
+    def _sole_center_weights(self) -> np.ndarray | None:
+        """Return C (nf, mc) with sole centers = C @ candidate points, or None.
+
+        A sole center is an affine combination (weights summing to 1) of its foot's box
+        vertices (for a box foot: e.g. the mean of its 4 bottom corners), which holds under
+        any rigid motion. None if some foot has no exact combination (e.g. sphere contacts):
+        the step then stores the centers.
+        """
+        C = np.zeros((self._nf, self._mc))
+        for k in range(self._nf):
+            on = np.flatnonzero((self._foot_of_point == k) & (self._radius == 0.0))
+            if on.size == 0:
+                return None
+            P = np.vstack([self._p_L[on, :, 0].T, np.ones(on.size)])  # (4, n)
+            target = np.append(self._foot_center_L[k], 1.0)
+            a = np.linalg.lstsq(P, target, rcond=None)[0]
+            if np.abs(P @ a - target).max() > 1e-12:
+                return None
+            C[k, on] = a
+        return C
+
     # ------------------------------------------------------------------ public helpers
     @property
     def num_contact_points(self) -> int:
@@ -199,10 +237,11 @@ class ImpulsePlant(LeafSystem):
     def solver_stats(self) -> dict[str, int]:
         """Return how contact steps were solved so far (all contexts of this plant together).
 
-        "stick": the exact all-sticking / separating shortcut; "clarabel": the interior-point
-        solves (`contact.ImpulseSolver`).
+        "stick": the exact stick/separate shortcut; "active_set": the exact active-set
+        method; "clarabel": the interior-point solves (`contact.ImpulseSolver`).
         """
-        return {"stick": self._solver.num_stick, "clarabel": self._solver.num_clarabel}
+        s = self._solver
+        return {"stick": s.num_stick, "active_set": s.num_active_set, "clarabel": s.num_clarabel}
 
     def set_state(self, context, x, v) -> None:
         """Set the plant's state [x; v] in its own context (validated; contact info cleared)."""
@@ -235,7 +274,7 @@ class ImpulsePlant(LeafSystem):
         h = self.time_step
         nx = self._nx
         s = context.get_discrete_state(self._state_index).get_value()
-        if not np.isfinite(s).all():
+        if not math.isfinite(float(s.sum())) and not np.isfinite(s).all():
             bad = np.nonzero(~np.isfinite(s))[0].tolist()
             raise ValueError(
                 f"ImpulsePlant: non-finite state at t = {context.get_time():.9g} s "
@@ -246,7 +285,7 @@ class ImpulsePlant(LeafSystem):
         port = self._torque_port
         if self._N and port.HasValue(context):
             tau = port.Eval(context)
-            if not np.isfinite(tau).all():
+            if not math.isfinite(float(tau.sum())) and not np.isfinite(tau).all():
                 bad = np.nonzero(~np.isfinite(tau))[0].tolist()
                 names = [self.robot.joint_names[i] for i in bad]
                 raise ValueError(
@@ -256,42 +295,41 @@ class ImpulsePlant(LeafSystem):
         else:
             tau = self._zero_tau
         robot = self.robot
-        kin = robot.kinematics(x)
+        kin = robot.kinematics(x)  # memoized: a controller reading the same x computed it
         H = robot.mass_matrix(x, kin)
         b = robot.bias(x, v, kin, self.gravity)
         dfb = -h * b  # Eq 66: h (u - b) with u = [0; tau - D omega] (Eq 62: viscous damping)
         dfb[6:] += h * (tau - self._damping * v[6:])
 
-        info = self._info_zero.copy()
+        info = discrete_state.get_mutable_vector(self._info_index).get_mutable_value()
+        info[:] = 0.0
+        idx = ()
         if self._mc:
-            centers = robot.contact_points_W(kin)
+            # candidate points (box vertices, sphere centers) in W
+            centers = kin.p_WL.take(self._links, axis=0)
+            centers += (kin.R_WL.take(self._links, axis=0) @ self._p_L)[:, :, 0]
             if self._flat is not None:  # flat ground: phi = z - r - height, n = +z
                 phi = centers[:, 2] - self._flat
-                n_W = self._up
+                n_W = None
                 p_WC = centers - self._radius_up if self._spheres else centers
             else:
                 phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
             idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
-        else:
-            idx = self._no_points
         try:
-            if idx.size:
-                J = robot.point_jacobians(kin, self._links[idx], p_WC[idx])
-                bias = (-self._slop - phi[idx]) * self._beta_h  # contact.penetration_bias
-                res = self._solver._solve(H, J, n_W[idx], v, dfb, bias)
-                v_next = res.v_plus
-                impulses = info[self._sl_impulse].reshape(-1, 3)  # views into info
-                impulses[idx] = res.impulse_W
+            if len(idx):
+                f_W, v_next = self._contact(kin, H, v, dfb, idx, phi, n_W, p_WC)
+                info[self._sl_impulse].reshape(-1, 3)[idx] = f_W
                 info[self._sl_active][idx] = 1.0
                 info[self._sl_points] = p_WC.ravel()
-                if self._nf:
+                if self._center_weights is None and self._nf:
                     R = kin.R_WL[self._foot_links]
                     info[self._sl_centers] = (
-                        kin.p_WL[self._foot_links] + np.einsum("fij,fj->fi", R, self._foot_center_L)
+                        kin.p_WL[self._foot_links] + (R @ self._foot_center_L[:, :, None])[:, :, 0]
                     ).ravel()
             else:
                 v_next = v + np.linalg.solve(H, dfb)  # Eq 48 without contact
-        except (RuntimeError, ValueError) as err:  # solver failure; H not positive definite
+        except (RuntimeError, ValueError, np.linalg.LinAlgError) as err:
+            # solver failure; H (or the links' Delassus operator) not positive definite
             raise RuntimeError(
                 f"ImpulsePlant: contact solve failed at t = {context.get_time():.9g} s: {err}"
             ) from err
@@ -301,14 +339,26 @@ class ImpulsePlant(LeafSystem):
         A = _rodrigues(h * v[3:6]) @ x[3:12].reshape(3, 3)  # Eqs 46, 49
         out[3:12] = (A @ (1.5 * self._eye3 - 0.5 * (A.T @ A))).ravel()  # orthonormal (Newton)
         out[nx:] = v_next
-        discrete_state.get_mutable_vector(self._info_index).SetFromVector(info)
+
+    def _contact(self, kin, H, v, dfb, idx, phi, n_W, p_WC):
+        """Return (impulses (m,3) [N s] in W, v_+) of the active points idx (Eqs 65-71)."""
+        p = p_WC.take(idx, axis=0)
+        links = self._links.take(idx)  # each link is a rigid group (contact.ImpulseSolver)
+        J = self.robot.point_jacobians(kin, links, p)
+        bias = (-self._slop - phi.take(idx)) * self._beta_h  # contact.penetration_bias
+        n = self._up if n_W is None else n_W
+        res = self._solver._solve(H, J, n.take(idx, axis=0), v, dfb, bias, links, p)
+        return res.impulse_W, res.v_plus
 
     def _calc_wrenches(self, context, output) -> None:
         """foot_wrenches from the stored impulses [N s], points and sole centers (W) / h."""
         info = context.get_discrete_state(self._info_index).get_value()
         f = info[self._sl_impulse].reshape(-1, 3) * (1.0 / self.time_step)
         p_WC = info[self._sl_points].reshape(-1, 3)
-        centers = info[self._sl_centers].reshape(-1, 3)
+        if self._center_weights is not None:
+            centers = self._center_weights @ p_WC
+        else:
+            centers = info[self._sl_centers].reshape(-1, 3)
         r = p_WC - centers[self._foot_of_point_clipped]  # lever arms (rows off-foot unused)
         out = np.empty((self._nf, 6))
         out[:, :3] = self._foot_membership @ f

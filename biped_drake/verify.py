@@ -21,9 +21,9 @@ The verification MultibodyPlant is the robot's own finalized continuous plant
 diagram, so the Simulator never integrates it (DESIGN "Drake practices").
 
 Also here, for comparisons with Drake's own contact solver (diagrams/drop.py,
-benchmarks/plant.py): `add_sap_plant`, a discrete SAP MultibodyPlant of the same model that
-touches the ground only at the robot's contact points, and `add_joint_pd` with
-`paper_pd_rows` / `sap_pd_rows`, the same joint PD hold for either plant's state layout.
+benchmarks/plant.py): `add_joint_pd`, one joint PD hold on the paper state for either
+ImpulsePlant or `biped_drake.drake_plant.DrakePlant` (MultibodyPlant with SAP behind the same
+ports), so both plants are driven identically.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-__all__ = ["DynamicsVerifier"]
+__all__ = ["DynamicsVerifier", "add_joint_pd"]
 
 _log = logging.getLogger(__name__)
 
@@ -132,139 +132,32 @@ class DynamicsVerifier(LeafSystem):
         )
 
 
-# ---------------------------------------------------------------------- MultibodyPlant twins
-def add_sap_plant(
-    builder,
-    robot,
-    model_file,
-    time_step: float,
-    friction: float = 0.8,
-    point_radius: float = 1e-3,
-    point_stiffness: float | None = None,
-):
-    """Add a discrete MultibodyPlant (SAP) of the model, touching the ground only at robot's points.
-
-    The same model file is parsed into a discrete plant (step time_step [s], SAP contact
-    approximation, point contact) with a ground half space at z = 0. Its own collision
-    boxes are filtered out; instead a small sphere (radius point_radius [m]) stands for each
-    of the robot's contact points: a box vertex on a foot gets a sphere whose lowest point is
-    the vertex when the sole is flat (center shifted by the radius into the box along the
-    sole normal), a robot contact sphere is copied as is. Friction: Coulomb mu (static =
-    dynamic). point_stiffness [N/m]: None for Drake's default (from the plant's penetration
-    allowance). Returns (plant, scene_graph); the plant's q, v use robot.to_drake's layout.
-    """
-    from pydrake.geometry import (
-        AddContactMaterial,
-        CollisionFilterDeclaration,
-        GeometrySet,
-        HalfSpace,
-        ProximityProperties,
-        Sphere,
-    )
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.parsing import Parser
-    from pydrake.multibody.plant import (
-        AddMultibodyPlantSceneGraph,
-        ContactModel,
-        CoulombFriction,
-        DiscreteContactApproximation,
-    )
-
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=float(time_step))
-    Parser(plant).AddModels(str(model_file))
-    plant.set_contact_model(ContactModel.kPoint)
-    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
-    props = ProximityProperties()
-    AddContactMaterial(
-        friction=CoulombFriction(friction, friction),
-        point_stiffness=point_stiffness,
-        properties=props,
-    )
-    ground = plant.RegisterCollisionGeometry(
-        plant.world_body(), RigidTransform(), HalfSpace(), "ground", props
-    )
-    feet = {foot.link: foot for foot in robot.feet}
-    own = []
-    for body_name in sorted({robot.link_names[k] for k in robot.contact_links}):
-        own += list(plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body_name)))
-    points = []
-    for i, (link, p_L, radius) in enumerate(
-        zip(robot.contact_links, robot.contact_p_L, robot.contact_radius, strict=True)
-    ):
-        body = plant.GetBodyByName(robot.link_names[link])
-        if radius > 0.0:
-            center, r = p_L, radius
-        else:
-            center, r = p_L.copy(), point_radius
-            foot = feet.get(int(link))
-            if foot is not None:
-                z_S = foot.R_LS[:, 2]
-                up = (p_L - foot.center_L) @ z_S > 1e-9  # a top vertex: shift down instead
-                center = p_L + (-r if up else r) * z_S
-        points.append(
-            plant.RegisterCollisionGeometry(
-                body, RigidTransform(center), Sphere(r), f"contact_point_{i}", props
-            )
-        )
-    plant.Finalize()
-    manager = scene_graph.collision_filter_manager()
-    manager.Apply(CollisionFilterDeclaration().ExcludeWithin(GeometrySet(own + [ground])))
-    # The layout must be robot.plant's (same file, same parse order): check it once.
-    if plant.num_positions() != robot.plant.num_positions() or any(
-        plant.GetJointByName(name).position_start()
-        != robot.plant.GetJointByName(name).position_start()
-        for name in robot.joint_names
-    ):
-        raise RuntimeError("SAP plant coordinates differ from robot.plant's")
-    return plant, scene_graph
-
-
-def add_joint_pd(builder, state_port, torque_port, gain_rows, kp: float, kd: float, theta_ref):
+# ---------------------------------------------------------------------- joint PD hold
+def add_joint_pd(builder, plant, kp: float, kd: float, theta_ref):
     """Add a C++ joint PD hold tau = kp (theta_ref - theta) - kd omega; return the system.
 
-    gain_rows(kp, kd) -> (D (N, n_state), offset (N,)) builds the affine map for a given
-    state layout: `paper_pd_rows` for the ImpulsePlant, `sap_pd_rows` for MultibodyPlant.
+    plant: an `biped_drake.plant.ImpulsePlant` or a `biped_drake.drake_plant.DrakePlant`
+    (the same ports: "state" = paper [x; v], "joint_torque" in robot.joint_names order), so
+    the same AffineSystem on the paper state holds either plant. kp [N m/rad], kd
+    [N m s/rad] >= 0; theta_ref (N,) [rad]. Explicit Euler (ImpulsePlant) needs
+    kd h / I < 2 on the lightest joint (I its effective inertia).
     """
     from pydrake.systems.primitives import AffineSystem
 
-    D, y0 = gain_rows(kp, kd, np.asarray(theta_ref, dtype=float))
-    pd = builder.AddSystem(AffineSystem(D=D, y0=y0))
-    builder.Connect(state_port, pd.get_input_port())
-    builder.Connect(pd.get_output_port(), torque_port)
-    return pd
-
-
-def paper_pd_rows(robot):
-    """Return gain_rows for the paper state [x; v]: theta = x[12:], omega = v[6:]."""
+    robot = plant.robot
     N = robot.num_joints
-
-    def rows(kp, kd, theta_ref):
-        D = np.zeros((N, 18 + 2 * N))
-        D[:, 12 : 12 + N] = -kp * np.eye(N)
-        D[:, 18 + N :] = -kd * np.eye(N)
-        return D, kp * theta_ref
-
-    return rows
-
-
-def sap_pd_rows(robot, plant):
-    """Return gain_rows for a MultibodyPlant's state [q; v] and its actuation input order."""
-    nq = plant.num_positions()
-    actuators = [plant.get_joint_actuator(a) for a in plant.GetJointActuatorIndices()]
-    joint_of_actuator = [robot.joint_index(a.joint().name()) for a in actuators]
-    starts = [a.input_start() for a in actuators]  # offset in the actuation input vector
-    if sorted(joint_of_actuator) != list(range(robot.num_joints)):
-        raise ValueError("the model must have one actuator per revolute joint")
-    q_start = [plant.GetJointByName(n).position_start() for n in robot.joint_names]
-    v_start = [plant.GetJointByName(n).velocity_start() for n in robot.joint_names]
-
-    def rows(kp, kd, theta_ref):
-        D = np.zeros((len(joint_of_actuator), nq + plant.num_velocities()))
-        y0 = np.zeros(len(joint_of_actuator))
-        for a, k in zip(starts, joint_of_actuator, strict=True):
-            D[a, q_start[k]] = -kp
-            D[a, nq + v_start[k]] = -kd
-            y0[a] = kp * theta_ref[k]
-        return D, y0
-
-    return rows
+    kp, kd = float(kp), float(kd)
+    if not (math.isfinite(kp) and math.isfinite(kd) and kp >= 0.0 and kd >= 0.0):
+        raise ValueError(f"kp and kd must be finite and >= 0, got {kp}, {kd}")
+    theta_ref = np.asarray(theta_ref, dtype=float)
+    if theta_ref.shape != (N,) or not np.all(np.isfinite(theta_ref)):
+        raise ValueError(f"theta_ref must be finite of shape ({N},), got {theta_ref.shape}")
+    nx = robot.num_positions
+    D = np.zeros((N, nx + robot.num_velocities))
+    D[:, 12:nx] = -kp * np.eye(N)  # theta = x[12:]
+    D[:, nx + 6 :] = -kd * np.eye(N)  # omega = v[6:]
+    pd = builder.AddSystem(AffineSystem(D=D, y0=kp * theta_ref))
+    pd.set_name("joint_pd")
+    builder.Connect(plant.GetOutputPort("state"), pd.get_input_port())
+    builder.Connect(pd.get_output_port(), plant.GetInputPort("joint_torque"))
+    return pd

@@ -1,12 +1,13 @@
 """Drop demo: the box and the biped dropped on flat ground, ImpulsePlant vs MultibodyPlant SAP.
 
 Each model is dropped from rest with its lowest contact point at --height above the ground,
-once on the paper's ImpulsePlant and once on a discrete MultibodyPlant with Drake's SAP
-solver at the same time step, touching the ground at the same points (small spheres at the
-robot's collision-box vertices, `biped_drake.verify.add_sap_plant`) with the same friction.
-The biped holds its joints at zero with the same joint PD (Kp 150 N m/rad, Kd 1 N m s/rad)
-on both plants. Printed side by side: the base height at the end ("settle height"), the
-time after which it stays within 0.1 mm of that ("settle time") and the wall time of the
+once on the paper's ImpulsePlant and once on `biped_drake.drake_plant.DrakePlant` (a
+discrete MultibodyPlant with Drake's SAP solver behind the same ports) at the same time
+step, touching the ground at the same points (small spheres at the robot's collision-box
+vertices) with the same friction. The biped holds its joints at zero with the same joint PD
+on the paper state (`biped_drake.verify.add_joint_pd`, Kp 150 N m/rad, Kd 1 N m s/rad) on
+both plants. Printed side by side: the base height at the end ("settle height"), the time
+after which it stays within 0.1 mm of that ("settle time") and the wall time of the
 simulation. With --meshcat both runs are recorded to Drake's Meshcat (the SAP run shifted
 0.5 m in y) for replay in the browser.
 
@@ -27,9 +28,10 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
 
 from biped_drake import model_path
+from biped_drake.drake_plant import DrakePlant
 from biped_drake.plant import ImpulsePlant
 from biped_drake.robot import RobotModel
-from biped_drake.verify import add_joint_pd, add_sap_plant, paper_pd_rows, sap_pd_rows
+from biped_drake.verify import add_joint_pd
 
 KP, KD = 150.0, 1.0  # [N m/rad], [N m s/rad]: stable under explicit Euler (see tests)
 SETTLE_TOL = 1e-4  # [m]
@@ -90,6 +92,28 @@ def _settle(t, z):
     return float(z[-1]), float(t[off[-1] + 1]) if off.size else float(t[0])
 
 
+def _run(builder, plant, robot, args, shift=0.0) -> dict:
+    """Drop the robot on `plant` (added to builder); return settle height/time, wall time."""
+    state = plant.GetOutputPort("state")
+    if robot.num_joints:
+        add_joint_pd(builder, plant, KP, KD, np.zeros(robot.num_joints))
+    log = builder.AddSystem(VectorLogSink(state.size(), args.time_step))
+    builder.Connect(state, log.get_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    context = sim.get_mutable_context()
+    x0, v0 = _drop_state(robot, args.height)
+    x0[1] += shift
+    plant.set_state(plant.GetMyMutableContextFromRoot(context), x0, v0)
+    sim.Initialize()
+    start = time.perf_counter()
+    sim.AdvanceTo(args.duration)
+    wall = time.perf_counter() - start
+    data = log.FindLog(context)
+    height, settle = _settle(data.sample_times(), data.data()[2])  # paper state: z = x[2]
+    return dict(height=height, settle=settle, wall=wall)
+
+
 def run_impulse(robot, file, args, meshcat=None) -> dict:
     """Drop on the ImpulsePlant; return settle height/time and wall time."""
     builder = DiagramBuilder()
@@ -102,65 +126,34 @@ def run_impulse(robot, file, args, meshcat=None) -> dict:
         )
     )
     state = plant.GetOutputPort("state")
-    if robot.num_joints:
-        add_joint_pd(
-            builder, state, plant.get_input_port(), paper_pd_rows(robot), KP, KD,
-            np.zeros(robot.num_joints),
-        )  # fmt: skip
-    log = builder.AddSystem(VectorLogSink(state.size(), args.time_step))
-    builder.Connect(state, log.get_input_port())
     keep = _add_impulse_visualizer(builder, robot, file, state, meshcat) if meshcat else None
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    context = sim.get_mutable_context()
-    plant.set_state(plant.GetMyMutableContextFromRoot(context), *_drop_state(robot, args.height))
-    sim.Initialize()
-    start = time.perf_counter()
-    sim.AdvanceTo(args.duration)
-    wall = time.perf_counter() - start
-    del keep
-    data = log.FindLog(context)
-    height, settle = _settle(data.sample_times(), data.data()[2])
-    return dict(height=height, settle=settle, wall=wall)
+    result = _run(builder, plant, robot, args)
+    del keep  # the visual-only plant must outlive the simulation
+    return result
 
 
 def run_sap(robot, file, args, meshcat=None) -> dict:
-    """Drop on a discrete MultibodyPlant (SAP, same points, same step); return the same."""
+    """Drop on DrakePlant (MultibodyPlant, SAP, same points, same step); return the same."""
     builder = DiagramBuilder()
-    plant, scene_graph = add_sap_plant(builder, robot, file, args.time_step, args.friction)
-    if robot.num_joints:
-        add_joint_pd(
-            builder, plant.get_state_output_port(), plant.get_actuation_input_port(),
-            sap_pd_rows(robot, plant), KP, KD, np.zeros(robot.num_joints),
-        )  # fmt: skip
-    state = plant.get_state_output_port()
-    log = builder.AddSystem(VectorLogSink(state.size(), args.time_step))
-    builder.Connect(state, log.get_input_port())
+    plant = builder.AddSystem(
+        DrakePlant(
+            robot,
+            time_step=args.time_step,
+            friction=args.friction,
+            restitution=args.restitution,
+        )
+    )
     shift = 0.0
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
         params = MeshcatVisualizerParams()
         params.prefix = "sap"
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        MeshcatVisualizer.AddToBuilder(
+            builder, plant.GetOutputPort("query_object"), meshcat, params
+        )
         shift = 0.5  # side by side with the ImpulsePlant run
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    context = sim.get_mutable_context()
-    x0, v0 = _drop_state(robot, args.height)
-    x0[1] += shift
-    q, v = robot.to_drake(x0, v0)
-    pc = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(pc, q)
-    plant.SetVelocities(pc, v)
-    sim.Initialize()
-    start = time.perf_counter()
-    sim.AdvanceTo(args.duration)
-    wall = time.perf_counter() - start
-    data = log.FindLog(context)
-    z_index = robot.to_drake(np.arange(robot.num_positions, dtype=float))[0].tolist().index(2.0)
-    height, settle = _settle(data.sample_times(), data.data()[z_index])
-    return dict(height=height, settle=settle, wall=wall)
+    return _run(builder, plant, robot, args, shift)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -202,7 +195,7 @@ def parse_args(argv=None):
         "--restitution",
         type=float,
         default=0.0,
-        help="ImpulsePlant lambda in [0, 1] (SAP has no restitution parameter)",
+        help="lambda in [0, 1] (DrakePlant models it by its contact damping)",
     )
     p.add_argument("--meshcat", action="store_true", help="record both runs to Meshcat")
     args = p.parse_args(argv)  # fmt: skip

@@ -16,6 +16,7 @@ from biped_drake.contact import (
     kkt_residuals,
     normal_target,
     penetration_bias,
+    point_twist_rows,
     solve_impulse,
 )
 from biped_drake.terrain import Flat, Slope
@@ -163,20 +164,28 @@ def test_rotated_problem_rotates_solution():
         np.testing.assert_allclose(rot.impulse_W.sum(0), R @ base.impulse_W.sum(0), atol=1e-6)
 
 
-def _random_problem(rng, nv=14, m=6):
-    """A random SPD H and point Jacobians of points on two rigid 'feet' (singular Q_1)."""
+def _random_problem(rng, nv=14, m=6, positions=False):
+    """A random SPD H and point Jacobians of points on two rigid 'feet' (singular Q_1).
+
+    positions: also return each point's foot (groups) and position p_W (the foot's
+    reference point plus the point's offset r: J_i = [I, -[r x]] Jf).
+    """
     X = rng.normal(size=(nv, nv))
     H = X @ X.T / nv + 0.2 * np.eye(nv)
-    J = []
-    for _ in range(2):
+    J, p_W = [], []
+    for foot in range(2):
         Jf = rng.normal(size=(6, nv))
         for _ in range(m // 2):
-            J.append(np.hstack([np.eye(3), -skew(rng.uniform(-0.1, 0.1, 3))]) @ Jf)
+            r = rng.uniform(-0.1, 0.1, 3)
+            J.append(np.hstack([np.eye(3), -skew(r)]) @ Jf)
+            p_W.append(r + [0.0, 0.3 * foot, 0.0])
     J = np.array(J)
     normals = rng.normal(size=(m, 3)) * [0.2, 0.2, 0.0] + [0.0, 0.0, 1.0]
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     v = rng.normal(size=nv) * 0.3
     dfb = rng.normal(size=nv) * 0.05
+    if positions:
+        return H, J, normals, v, dfb, np.repeat([0, 1], m // 2), np.array(p_W)
     return H, J, normals, v, dfb
 
 
@@ -199,14 +208,23 @@ def _velocity_dual(H, J, normals, v, dfb, mu, target):
     return result.GetSolution(x)
 
 
+@pytest.mark.parametrize("max_active_set", [None, 1, 4])
 @pytest.mark.parametrize("seed", range(5))
-def test_random_problems_kkt_and_dual_reference(seed):
-    """Random multi-body problems: KKT residuals at solver accuracy; v_+ equals the dual's."""
+def test_random_problems_kkt_and_dual_reference(seed, max_active_set):
+    """Random multi-body problems: KKT residuals at solver accuracy; v_+ equals the dual's.
+
+    max_active_set None: no rigid groups given (shortcut, then Clarabel); else the feet are
+    given as groups and the active set takes up to that many guesses before Clarabel.
+    """
     rng = np.random.default_rng(seed)
-    H, J, normals, v, dfb = _random_problem(rng)
+    H, J, normals, v, dfb, groups, p_W = _random_problem(rng, positions=True)
     mu, lam = 0.6, 0.4
     bias = rng.uniform(0.0, 0.05, J.shape[0])
-    res = ImpulseSolver(mu, lam).solve(H, J, normals, v, dfb, bias)
+    if max_active_set is None:
+        res = ImpulseSolver(mu, lam).solve(H, J, normals, v, dfb, bias)
+    else:
+        solver = ImpulseSolver(mu, lam, stick_shortcut=False, max_active_set=max_active_set)
+        res = solver.solve(H, J, normals, v, dfb, bias, groups, p_W)
     V = np.abs(res.v_plus).max() + np.abs(v).max()
     P = np.abs(res.impulse_W).max() + 1e-3
     assert_kkt(J, normals, v, res, mu, lam, H, dfb, V, P, bias)
@@ -310,7 +328,8 @@ def test_bad_solver_arguments(kwargs, exc, match):
         (dict(n=UP * 2.0), "unit"),
         (dict(v=np.full(6, np.nan)), "v_minus must be finite"),
         (dict(dfb=np.zeros(5)), "dfb must have shape"),
-        (dict(bias=-np.ones(4)), "bias"),
+        (dict(bias=np.full(4, np.nan)), "bias"),
+        (dict(bias=np.zeros(3)), "bias"),
     ],
 )
 def test_bad_problem_inputs(change, match):
@@ -334,3 +353,63 @@ def test_solver_failure_names_reason():
         ImpulseSolver(0.3, 0.0).solve(
             H_BOX, box_jacobians(pts), walls, np.zeros(6), np.zeros(6), np.array([0.1, 0.1])
         )
+
+
+def test_point_twist_rows_match_point_jacobians():
+    """point_twist_rows: E(r) [omega; v_c] is the velocity of the point c + r (Eq 65)."""
+    rng = np.random.default_rng(9)
+    r = rng.normal(size=(5, 3))
+    omega, v_c = rng.normal(size=3), rng.normal(size=3)
+    E = point_twist_rows(r)
+    np.testing.assert_allclose(
+        E @ np.concatenate([omega, v_c]), v_c + np.cross(omega, r), atol=1e-15
+    )
+    R = contact_frames(rng.normal(size=(5, 3)) / 10 + [0, 0, 1])
+    E_C = point_twist_rows(r, R)  # rows in the local frames: R^T v_p
+    np.testing.assert_allclose(
+        E_C @ np.concatenate([omega, v_c]),
+        np.einsum("mji,mj->mi", R, v_c + np.cross(omega, r)),
+        atol=1e-15,
+    )
+
+
+@pytest.mark.parametrize("max_active_set", [1, 3])
+def test_active_set_slides_the_box(max_active_set):
+    """With its rigid group given, the active set solves the box's slide exactly (guesses >= 2).
+
+    The closed form of test_sliding_on_cone_boundary: all 4 corners slide on the cone
+    boundary (the stick guess has too little friction in total: the whole box slides).
+    With one guess only (the sticking one) it cannot: Clarabel solves it, identically.
+    """
+    mu, vt = 0.3, 1.0
+    direction = np.array([0.6, 0.8, 0.0])
+    v = np.concatenate([vt * direction, np.zeros(3)])
+    solver = ImpulseSolver(mu, 0.0, max_active_set=max_active_set)
+    p_W = CORNERS + [0.2, -0.1, 0.3]  # any common offset: the groups' own positions
+    res = solver.solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY, None, np.zeros(4, dtype=int), p_W)
+    assert res.method == ("active_set" if max_active_set > 1 else "clarabel")
+    vt_plus = (vt - mu * G * h) / (1 + mu * mu)
+    expected = np.concatenate([vt_plus * direction + [0, 0, mu * vt_plus], np.zeros(3)])
+    # the slide guess (not pinned: penalty + refinement) to ~1e-10, Clarabel to its tolerance
+    np.testing.assert_allclose(
+        res.v_plus, expected, atol=(1e-8 if max_active_set > 1 else REL) * vt
+    )
+    assert_kkt(J_BOX, UP, v, res, mu, 0.0, H_BOX, DFB_GRAVITY, vt, M * vt)
+
+
+@pytest.mark.parametrize(
+    "groups, p_W, match",
+    [
+        (np.zeros(4, dtype=int), None, "together"),
+        (None, CORNERS, "together"),
+        (np.zeros(3, dtype=int), CORNERS, "groups"),
+        (np.full(4, 0.5), CORNERS, "groups"),
+        (-np.ones(4, dtype=int), CORNERS, "groups"),
+        (np.zeros(4, dtype=int), CORNERS[:3], "p_W"),
+        (np.zeros(4, dtype=int), np.full((4, 3), np.nan), "p_W"),
+    ],
+)
+def test_bad_groups(groups, p_W, match):
+    """Bad rigid groups or point positions raise ValueError naming the argument."""
+    with pytest.raises(ValueError, match=match):
+        ImpulseSolver(0.5, 0.0).solve(H_BOX, J_BOX, UP, np.zeros(6), DFB_GRAVITY, None, groups, p_W)

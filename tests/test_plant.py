@@ -211,7 +211,15 @@ def test_sliding_block_stops_after_coulomb_distance(box, mu, v0):
     assert t[k_stop] == pytest.approx(v0 / (mu * G), rel=0.05)
     lift = x[:, 2].max() - HALF_HEIGHT
     assert 0.0 < lift <= 1.05 * (mu * v0) ** 2 / (2 * G)  # the gliding bound of the issue
-    assert plant.solver_stats()["clarabel"] > 0  # sliding needs the cone solver
+    # the slide's contact steps (landings of its hops) are certified by the active set's
+    # slide guesses; Clarabel alone gives the same slide (each solves every step to 1e-8
+    # relative KKT residuals; measured agreement 2.7e-8 m)
+    stats = plant.solver_stats()
+    assert stats["active_set"] > 0 and stats["clarabel"] == 0, stats
+    slow = ImpulsePlant(box, time_step=h, friction=mu, stick_shortcut=False, active_set=False)
+    _, x_ref, _, _, _ = simulate(slow, standing_x0(box), np.array([v0, 0, 0, 0, 0, 0]), 0.6)
+    assert slow.solver_stats()["clarabel"] > 0
+    assert np.abs(x - x_ref).max() < 1e-7
 
 
 def _momentum(robot, x, v):
@@ -351,7 +359,7 @@ def test_foot_wrench_of_resting_box(box):
     imp = plant.GetOutputPort("contact_impulses").Eval(context).reshape(-1, 3)
     np.testing.assert_allclose(imp.sum(0) / h, w[:3], rtol=1e-12)
     # every resting step (updates at t = k h < 0.1 s) is solved by the exact shortcut
-    assert plant.solver_stats() == {"stick": math.ceil(0.1 / h), "clarabel": 0}
+    assert plant.solver_stats() == {"stick": math.ceil(0.1 / h), "active_set": 0, "clarabel": 0}
 
 
 def test_biped_plastic_drop_with_pd_hold_settles(biped):
@@ -491,7 +499,7 @@ def test_nan_state_raises(box):
 
 def test_contact_solver_failure_raises_with_time(box):
     """A contact solve that fails raises RuntimeError with the time and Clarabel's status."""
-    plant = ImpulsePlant(box, time_step=h, friction=0.3, max_iterations=1)
+    plant = ImpulsePlant(box, time_step=h, friction=0.3, active_set=False, max_iterations=1)
     sim = Simulator(plant)
     plant.set_state(sim.get_mutable_context(), standing_x0(box), np.array([1.0, 0, 0, 0, 0, 0]))
     with pytest.raises(RuntimeError, match=r"contact solve failed at t = 0 s.*MaxIterations"):
@@ -561,3 +569,142 @@ def test_box_slides_into_a_riser_and_stops(box):
     assert v[-1, 0] <= 1e-9  # stopped (or bounced back slowly by the correction)
     assert front[-1] <= 0.3 + plant.slop
     assert x[-1, 2] == pytest.approx(HALF_HEIGHT, abs=2e-3)  # still on the lower tread
+
+
+# A double-support step of the default walk (biped_drake.config.WalkConfig, friction 0.8) at
+# t = 60 h, recorded as the plant's pre-update state [x; v] and the joint torque it received.
+_WALK_STATE = np.array(
+    [
+        -6.7833631610409242e-02,
+        3.7644265652275833e-05,
+        3.9051940480198649e-01,
+        9.9999999016781349e-01,
+        9.4729232886766397e-06,
+        1.3990938727908913e-04,
+        -9.4670313048935742e-06,
+        9.9999999906841597e-01,
+        -4.2113457534525669e-05,
+        -1.3990978608630444e-04,
+        4.2112132593909071e-05,
+        9.9999998932590994e-01,
+        9.4533210016372000e-06,
+        -1.5262131056051478e-04,
+        -7.5876440902726983e-01,
+        9.7209791154872105e-01,
+        -2.1347341190579786e-01,
+        1.1050784340083118e-04,
+        1.0051640040433060e-05,
+        -1.5245146798021841e-04,
+        -6.4036575494980152e-01,
+        1.0886098295700433e00,
+        -4.4838475939777889e-01,
+        1.1034057202360233e-04,
+        -2.7482117037876466e-06,
+        2.6804460543411692e-08,
+        6.9605971456111716e-07,
+        1.0537404647421067e-06,
+        -1.0055344307749400e-06,
+        2.8720155994100460e-08,
+        6.9561292687153279e-07,
+        -1.2029238188037459e-06,
+        -4.0180764188702941e-03,
+        1.9011480523711012e-03,
+        -1.2198189164419396e-02,
+        1.5168858977614246e-03,
+        2.4177832581266587e-03,
+        9.1440031779102364e-04,
+        -9.1563081487170024e-04,
+        -7.1018528880546876e-03,
+        -8.0130455000935574e-02,
+        1.1515265779433181e-01,
+        -3.7440023902613806e-02,
+        5.5850935956956727e-03,
+        -9.1562585679642438e-04,
+        -7.1016581722906230e-03,
+        -7.3973661290136244e-02,
+        1.1261477515962282e-01,
+        -4.0969445751162681e-02,
+        5.5845910398952814e-03,
+        -1.0520945420540787e-04,
+        1.8869842608493529e-06,
+        8.0913423397497783e-05,
+        1.3108779022779574e-04,
+        9.7484154883956467e-05,
+        1.8282455647278912e-06,
+        8.0926861300113090e-05,
+        -1.3143295343970730e-04,
+    ]
+)
+_WALK_TORQUE = np.array(
+    [
+        -2.5079759131975094e-02,
+        1.1616571799763845e-01,
+        3.6219000103763443e00,
+        -9.7013028754549033e00,
+        -4.6670700921640744e00,
+        3.1097545990021674e-01,
+        1.1451939781585889e-02,
+        1.1619542733784945e-01,
+        -3.2985837288975954e00,
+        -1.4845664815998523e01,
+        -4.6674251872479759e00,
+        3.1097262655471997e-01,
+        2.4498083738110261e-02,
+        2.8392359949458150e-02,
+        7.9542599469459199e-05,
+        5.4420521814860928e-03,
+        3.2419522637656621e-02,
+        2.8391977313655153e-02,
+        7.9560221791613115e-05,
+        7.3890433244693712e-03,
+    ]
+)
+
+
+def test_walk_step_certified_by_the_active_set(biped):
+    """A walking step the stick/separate shortcut misses: the active set certifies Clarabel's v_+.
+
+    Both feet on 4 sole corners, loads uneven; the shortcut's regularized impulses leave a
+    cone, the twist form's least-squares sticking impulses (the active set's first guess) do
+    not. The step agrees with a Clarabel-only plant and satisfies Eqs 66, 79-84.
+    """
+    nx = biped.num_positions
+    x, v = _WALK_STATE[:nx], _WALK_STATE[nx:]
+    results = {}
+    for key, kwargs in (
+        ("active_set", {}),
+        ("clarabel", dict(stick_shortcut=False, active_set=False)),
+    ):
+        plant = ImpulsePlant(biped, time_step=h, friction=0.8, **kwargs)
+        context = plant.CreateDefaultContext()
+        plant.set_state(context, x, v)
+        plant.get_input_port().FixValue(context, _WALK_TORQUE)
+        sim = Simulator(plant, context)
+        sim.AdvanceTo(h)
+        stats = plant.solver_stats()
+        assert stats[key] == 1 and sum(stats.values()) == 1, stats
+        imp = plant.GetOutputPort("contact_impulses").Eval(context).reshape(-1, 3)
+        results[key] = (plant.get_state(context)[1], imp)
+    v1, imp = results["active_set"]
+    V = max(1.0, np.abs(v).max())
+    # two solutions of one convex problem, each to the relative tolerance 1e-8 of the step's
+    # velocity scale: v_+ agrees to that (measured 4e-10)
+    np.testing.assert_allclose(v1, results["clarabel"][0], rtol=0, atol=1e-8 * V)
+    kin = biped.kinematics(x)
+    p = biped.contact_points_W(kin)
+    active = p[:, 2] <= 0.0
+    assert active.sum() == 8
+    H = biped.mass_matrix(x, kin)
+    dfb = -h * biped.bias(x, v, kin)
+    dfb[6:] += h * (_WALK_TORQUE - biped.damping * v[6:])
+    J = biped.point_jacobians(kin, biped.contact_links[active], p[active])
+    bias = contact.penetration_bias(p[active, 2], h)
+    res = contact.kkt_residuals(J, np.tile([0, 0, 1.0], (8, 1)), v, v1, imp[active], 0.8, 0.0,
+                                bias, H, dfb)  # fmt: skip
+    P = np.abs(imp).max()
+    assert res["eq66"] < 1e-12 * max(P, 1.0), res
+    for key in ("eq79", "eq82"):
+        assert res[key] <= 1e-8 * P, res  # the cone to 1e-9 relative: exact
+    for key in ("eq80", "eq81", "eq84"):
+        assert res[key] <= 1e-8 * P * V, res  # the active set's tolerance (measured 5e-12)
+    assert res["eq83"] <= 1e-8 * V, res

@@ -99,29 +99,56 @@ def test_verifier_bad_arguments(kwargs, exc, match):
         DynamicsVerifier(robot, **args)
 
 
-def test_sap_twin_box_rests_on_its_vertex_spheres():
-    """add_sap_plant: the SAP box rests on its 4 sole-corner spheres at the ImpulsePlant height.
-
-    The spheres' lowest points are the box's sole corners, so the base (at the COM, 0.025 m
-    above the sole) settles at 0.025 m minus SAP's compliant penetration (Drake's default
-    stiffness: well below 1 mm for 1 kg on 4 points).
-    """
+@pytest.mark.parametrize("kind", ["impulse", "drake"])
+def test_joint_pd_holds_either_plant(kind):
+    """add_joint_pd: one PD on the paper state drives either plant; tau = -kp theta - kd omega."""
     from pydrake.systems.framework import DiagramBuilder as Builder
 
-    from biped_drake.verify import add_sap_plant
+    from biped_drake.drake_plant import DrakePlant
+    from biped_drake.verify import add_joint_pd
 
-    robot = RobotModel.from_file(model_path("box.urdf"))
+    robot = RobotModel.from_file(model_path("biped20.urdf"))
+    cls = ImpulsePlant if kind == "impulse" else DrakePlant
+    plant = cls(robot, time_step=h, friction=0.8)
     builder = Builder()
-    plant, _ = add_sap_plant(builder, robot, model_path("box.urdf"), h, friction=0.8)
+    builder.AddSystem(plant)
+    pd = add_joint_pd(builder, plant, 150.0, 1.0, np.zeros(robot.num_joints))
     sim = Simulator(builder.Build())
-    pc = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    x0 = robot.neutral_configuration(p_B=(0.0, 0.0, 0.03))
-    q, v = robot.to_drake(x0, np.zeros(6))
-    plant.SetPositions(pc, q)
-    plant.SetVelocities(pc, v)
-    sim.AdvanceTo(1.0)
-    z = plant.GetPositions(pc)[4 + 2]
-    assert 0.025 - 1e-3 < z <= 0.025
+    context = sim.get_mutable_context()
+    x = robot.neutral_configuration()
+    low = robot.contact_points_W(robot.kinematics(x))[:, 2].min()
+    rng = np.random.default_rng(3)
+    theta = rng.uniform(-0.05, 0.05, robot.num_joints)
+    x = robot.neutral_configuration(p_B=(0.0, 0.0, 0.005 - low), theta=theta)
+    omega = rng.normal(size=robot.num_joints) * 0.1
+    v = np.concatenate([np.zeros(6), omega])
+    plant.set_state(plant.GetMyMutableContextFromRoot(context), x, v)
+    tau = pd.get_output_port().Eval(pd.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(tau, -150.0 * theta - 1.0 * omega, rtol=1e-12, atol=1e-12)
+    sim.AdvanceTo(0.3)
+    x1, v1 = plant.get_state(plant.GetMyContextFromRoot(context))
+    # dropped 5 mm, held: it lands and settles near its standing height on either plant
+    # (ImpulsePlant's slop 0.1 mm, DrakePlant's compliance ~35 um)
+    assert abs(x1[2] - (-low)) < 1e-3
+    assert np.abs(x1[12:]).max() < 0.05
+
+
+def test_joint_pd_bad_arguments():
+    """add_joint_pd rejects negative or non-finite gains and a wrong-size reference."""
+    from pydrake.systems.framework import DiagramBuilder as Builder
+
+    from biped_drake.verify import add_joint_pd
+
+    robot = RobotModel.from_file(model_path("biped20.urdf"))
+    plant = ImpulsePlant(robot, time_step=h)
+    N = robot.num_joints
+    for kp, kd, ref, match in (
+        (-1.0, 1.0, np.zeros(N), "kp and kd"),
+        (1.0, float("nan"), np.zeros(N), "kp and kd"),
+        (1.0, 1.0, np.zeros(N - 1), "theta_ref"),
+    ):
+        with pytest.raises(ValueError, match=match):  # before anything is added or wired
+            add_joint_pd(Builder(), plant, kp, kd, ref)
 
 
 @pytest.mark.parametrize(
