@@ -20,7 +20,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from biped_drake import dynamics, model_path, pendulum
+from biped_drake import dynamics, pendulum
 from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT, GaitSchedule
 from biped_drake.legs import Leg, find_legs, solve_leg_ik
@@ -44,19 +44,6 @@ from biped_drake.visualize import add_visualization, make_meshcat
 _log = logging.getLogger(__name__)
 
 KNEE_BEND = 1.1  # [rad] knee angle of the standing pose (bent: no singular support leg)
-
-
-def resolve_model(name: str):
-    """Return the path of a shipped model name or of a model file."""
-    from pathlib import Path
-
-    p = Path(name)
-    if p.is_file():
-        return p
-    try:
-        return model_path(name)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"model file not found: {name}") from None
 
 
 def standing_pose(
@@ -108,7 +95,7 @@ class WalkingSetup:
 def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSetup:
     """Return the walking setup: initial stance, gait, planner, references."""
     if robot is None:
-        robot = RobotModel.from_file(resolve_model(config.model))
+        robot = RobotModel.from_file(config.model_file())
     legs = find_legs(robot)
     g = config.gait
     schedule = GaitSchedule.from_seconds(

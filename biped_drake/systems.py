@@ -16,7 +16,6 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from pydrake.common.value import AbstractValue  # noqa: F401  (kept for users extending ports)
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake import dynamics, pendulum
