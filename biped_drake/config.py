@@ -240,6 +240,9 @@ class WalkConfig:
     contact: ContactConfig = field(default_factory=ContactConfig)
     plant: str = "impulse"  # "impulse" (the paper's simulator) or "drake" (MultibodyPlant)
     meshcat: bool = False  # show the run live in Drake's Meshcat
+    # plant steps between checks of the Newton-Euler H, b against MultibodyPlant (the
+    # diagram's DynamicsVerifier; 512 = every 0.5 s); 0 = no verifier in the diagram
+    verify_every: int = 512
 
     def __post_init__(self):
         self.validate()
@@ -276,6 +279,9 @@ class WalkConfig:
         _choice("plant", self.plant, PLANTS)
         if not isinstance(self.meshcat, bool):
             raise ConfigError("meshcat", f"must be true or false, got {self.meshcat!r}")
+        k = self.verify_every
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ConfigError("verify_every", f"must be an integer >= 0 (plant steps), got {k!r}")
 
     def model_file(self) -> Path:
         """Return the model file's absolute path: a shipped model name first, else a path."""

@@ -39,6 +39,7 @@ from biped_drake.systems import (
     PostureController,
     WalkingReference,
 )
+from biped_drake.verify import DynamicsVerifier
 from biped_drake.visualize import add_visualization, make_meshcat
 
 _log = logging.getLogger(__name__)
@@ -167,6 +168,7 @@ class WalkingDiagram:
     loggers: dict
     meshcat: object = None
     visualization: object = None  # biped_drake.visualize.Visualization when meshcat is given
+    verifier: DynamicsVerifier | None = None  # None when config.verify_every == 0
 
 
 def make_plant(config: WalkConfig, robot: RobotModel):
@@ -266,6 +268,18 @@ def build_walking_diagram(
         "wrench_ref": LogVectorOutput(posture.GetOutputPort("foot_wrench_ref"), builder, period),
         "plan": LogVectorOutput(planner.GetOutputPort("plan"), builder, period),
     }
+    verifier = None
+    if config.verify_every:
+        # The MultibodyPlant check of the Newton-Euler H and b at the simulated states
+        # (DESIGN: "a MultibodyPlant ... to verify the custom dynamics"), logged with the rest.
+        verifier = builder.AddSystem(
+            DynamicsVerifier(robot, config.time_step, every=config.verify_every)
+        )
+        verifier.set_name("dynamics_verifier")
+        builder.Connect(state, verifier.GetInputPort("state"))
+        loggers["dynamics_error"] = LogVectorOutput(
+            verifier.GetOutputPort("relative_error"), builder, period
+        )
     for name, lg in loggers.items():
         lg.set_name(f"log_{name}")
     viz = None
@@ -278,7 +292,9 @@ def build_walking_diagram(
         )  # fmt: skip
     diagram = builder.Build()
     diagram.set_name("biped_walking")
-    return WalkingDiagram(diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz)
+    return WalkingDiagram(
+        diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz, verifier
+    )
 
 
 DEBOUNCE_SAMPLES = 4  # contact blips shorter than this many samples are not phases
@@ -389,6 +405,10 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
         [loaded_R & loaded_L, loaded_R, loaded_L], [DOUBLE, RIGHT, LEFT], default=NONE
     )
     support = debounce(contact, DEBOUNCE_SAMPLES)
+    extra = {}
+    if "dynamics_error" in logs:
+        # [H, b relative error of the latest check, worst H, worst b so far] per sample
+        extra["dynamics_error"] = logs["dynamics_error"].data().T
     return {
         "t": t,
         "x": X,
@@ -405,6 +425,7 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
         "support": support,
         "contact": contact,
         "plan": logs["plan"].data().T,
+        **extra,
     }
 
 

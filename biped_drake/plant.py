@@ -51,6 +51,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, DiscreteStateIndex, LeafSystem
 
 from biped_drake import contact
+from biped_drake._jit import kernel
 from biped_drake.dynamics import cross
 from biped_drake.terrain import Flat, Terrain
 
@@ -68,23 +69,65 @@ def _positive_step(time_step) -> float:
     return h
 
 
-def _rodrigues(w: np.ndarray) -> np.ndarray:
-    """Return T(w) (3,3) of Eq 49: the rotation by psi = |w| [rad] about r = w / |w|."""
-    wx, wy, wz = float(w[0]), float(w[1]), float(w[2])
+@kernel
+def _euler_positions(x, v, h, out):  # pragma: no cover - compiled
+    """Write x(t+h) (12+N,) of Eqs 45-47, 49 into out: p_B, A_B (row-major), theta."""
+    for a in range(3):
+        out[a] = x[a] + h * v[a]  # Eq 45
+    for j in range(12, x.shape[0]):
+        out[j] = x[j] + h * v[j - 6]  # Eq 47
+    # Eq 49: T(h omega_B) = c I + (1 - c) r r^T + s [r x], psi = h |omega_B|, r = omega / |omega|
+    wx, wy, wz = h * v[3], h * v[4], h * v[5]
     psi = math.sqrt(wx * wx + wy * wy + wz * wz)
-    if psi < 1e-300:
-        return np.eye(3)
-    x, y, z = wx / psi, wy / psi, wz / psi
-    c, s = math.cos(psi), math.sin(psi)
-    k = 1.0 - c
-    # c I + (1 - c) r r^T + s [r x], entry by entry (scalar math is cheaper than numpy here)
-    return np.array(
-        [
-            [c + k * x * x, k * x * y - s * z, k * x * z + s * y],
-            [k * x * y + s * z, c + k * y * y, k * y * z - s * x],
-            [k * x * z - s * y, k * y * z + s * x, c + k * z * z],
-        ]
-    )
+    T = np.eye(3)
+    if psi >= 1e-300:
+        rx, ry, rz = wx / psi, wy / psi, wz / psi
+        c, s = math.cos(psi), math.sin(psi)
+        k = 1.0 - c
+        T[0, 0], T[0, 1], T[0, 2] = c + k * rx * rx, k * rx * ry - s * rz, k * rx * rz + s * ry
+        T[1, 0], T[1, 1], T[1, 2] = k * rx * ry + s * rz, c + k * ry * ry, k * ry * rz - s * rx
+        T[2, 0], T[2, 1], T[2, 2] = k * rx * rz - s * ry, k * ry * rz + s * rx, c + k * rz * rz
+    A = np.empty((3, 3))  # Eq 46: A_B(t+h) = T A_B(t)
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = T[i, 0] * x[3 + j] + T[i, 1] * x[6 + j] + T[i, 2] * x[9 + j]
+    # One orthonormalizing Newton step A <- A (3 I - A^T A) / 2 (rounding drift, not accuracy).
+    M = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            M[i, j] = -0.5 * (A[0, i] * A[0, j] + A[1, i] * A[1, j] + A[2, i] * A[2, j])
+        M[i, i] += 1.5
+    for i in range(3):
+        for j in range(3):
+            out[3 + 3 * i + j] = A[i, 0] * M[0, j] + A[i, 1] * M[1, j] + A[i, 2] * M[2, j]
+
+
+@kernel
+def _link_points(R_WL, p_WL, links, p_L, out):  # pragma: no cover - compiled
+    """Write the points p_L (m,3) [m] fixed on links (m,) in W into out (m,3) [m]."""
+    for j in range(links.shape[0]):
+        link = links[j]
+        for a in range(3):
+            out[j, a] = p_WL[link, a] + (
+                R_WL[link, a, 0] * p_L[j, 0]
+                + R_WL[link, a, 1] * p_L[j, 1]
+                + R_WL[link, a, 2] * p_L[j, 2]
+            )
+
+
+@kernel
+def _flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, active):
+    """Return n; fill p_WC (m,3) [m] (box vertices, sphere bottoms in W), phi (m,) [m] above
+    flat ground of the given height [m] and active[:n], the points with phi <= 0."""  # noqa: D205
+    _link_points(R_WL, p_WL, links, p_L, p_WC)
+    n = 0
+    for j in range(links.shape[0]):
+        p_WC[j, 2] -= radius[j]  # a sphere touches with its lowest point
+        phi[j] = p_WC[j, 2] - height
+        if phi[j] <= 0.0:
+            active[n] = j
+            n += 1
+    return n
 
 
 class ImpulsePlant(LeafSystem):
@@ -156,10 +199,14 @@ class ImpulsePlant(LeafSystem):
         mc = self._links.shape[0]
         self._mc = mc
         # Flat-ground fast path of contact.contact_geometry (same results, fewer calls).
-        self._flat = self._radius + terrain.height0 if type(terrain) is Flat else None
+        self._flat = type(terrain) is Flat
+        self._height = float(terrain.height0) if self._flat else 0.0
+        self._p_L3 = self._p_L[:, :, 0].copy()  # (mc, 3) for the flat-ground kernel
         self._up = np.tile([0.0, 0.0, 1.0], (mc, 1))
-        self._radius_up = self._radius[:, None] * self._up
-        self._spheres = bool(np.any(self._radius > 0.0))
+        # work arrays of the flat-ground kernel (overwritten each step, then copied out)
+        self._p_WC = np.empty((mc, 3))
+        self._phi = np.empty(mc)
+        self._active = np.empty(mc, dtype=np.int64)
         feet = list(robot.feet)
         self.feet = feet
         nf = len(feet)
@@ -175,13 +222,9 @@ class ImpulsePlant(LeafSystem):
         self._foot_membership[self._foot_of_point[on], np.nonzero(on)[0]] = 1.0
         self._foot_center_L = np.array([foot.center_L for foot in feet], dtype=float).reshape(nf, 3)
         self._center_weights = self._sole_center_weights()
-        self._hP = np.zeros((12 + N, nv))  # h times the map v -> (dp_B, 0 (A_B), dtheta)
-        self._hP[0:3, 0:3] = h * np.eye(3)
-        self._hP[12:, 6:] = h * np.eye(N)
         self._slop = slop
         self._beta_h = beta / h
         self._zero_tau = np.zeros(N)
-        self._eye3 = np.eye(3)
         # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
         # active flags (mc), candidate contact points (3 mc) [m] and sole centers (3 nf) [m]
         # in W (the centers only when they are not an affine combination of the points,
@@ -305,16 +348,19 @@ class ImpulsePlant(LeafSystem):
         info[:] = 0.0
         idx = ()
         if self._mc:
-            # candidate points (box vertices, sphere centers) in W
-            centers = kin.p_WL.take(self._links, axis=0)
-            centers += (kin.R_WL.take(self._links, axis=0) @ self._p_L)[:, :, 0]
-            if self._flat is not None:  # flat ground: phi = z - r - height, n = +z
-                phi = centers[:, 2] - self._flat
-                n_W = None
-                p_WC = centers - self._radius_up if self._spheres else centers
+            if self._flat:  # flat ground: phi = z - r - height, n = +z (one compiled pass)
+                n_act = _flat_contact_points(
+                    kin.R_WL, kin.p_WL, self._links, self._p_L3, self._radius, self._height,
+                    self._p_WC, self._phi, self._active,
+                )  # fmt: skip
+                idx = self._active[:n_act]
+                phi, n_W, p_WC = self._phi, None, self._p_WC
             else:
+                # candidate points (box vertices, sphere centers) in W
+                centers = np.empty((self._mc, 3))
+                _link_points(kin.R_WL, kin.p_WL, self._links, self._p_L3, centers)
                 phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
-            idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
+                idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
         try:
             if len(idx):
                 f_W, v_next = self._contact(kin, H, v, dfb, idx, phi, n_W, p_WC)
@@ -335,9 +381,7 @@ class ImpulsePlant(LeafSystem):
             ) from err
 
         out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
-        out[:nx] = x + self._hP @ v  # Eqs 45, 47: p_B + h v_B, theta + h omega (A_B below)
-        A = _rodrigues(h * v[3:6]) @ x[3:12].reshape(3, 3)  # Eqs 46, 49
-        out[3:12] = (A @ (1.5 * self._eye3 - 0.5 * (A.T @ A))).ravel()  # orthonormal (Newton)
+        _euler_positions(x, v, h, out)  # Eqs 45-47, 49 (Rodrigues, orthonormalized A_B)
         out[nx:] = v_next
 
     def _contact(self, kin, H, v, dfb, idx, phi, n_W, p_WC):

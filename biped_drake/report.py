@@ -249,6 +249,9 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
       lateral_drift [m]: mean COM y over the window minus the initial COM y (signed, + left);
       fell: COM z below 60 % of its initial value or base tilt above 45 deg at some sample;
         fall_time [s] (first such sample, None if not fell); max_tilt_deg; min_com_height [m];
+      dynamics_error_H, dynamics_error_b (only when the log has "dynamics_error", the
+        walking diagram's DynamicsVerifier output): the worst relative errors of the
+        Newton-Euler H and b against MultibodyPlant at the simulated states;
       wall_time [s] (given) and real_time_factor = duration / wall_time (> 1: faster than real).
     """
     L = check_log(log)
@@ -295,6 +298,11 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     m["fall_time"] = float(t[np.argmax(fallen)]) if m["fell"] else None
     m["max_tilt_deg"] = float(tilt.max())
     m["min_com_height"] = float(com[:, 2].min())
+    dyn = L.get("dynamics_error")
+    if dyn is not None and dyn.ndim == 2 and dyn.shape[1] == 4:
+        # the DynamicsVerifier's worst relative errors of H and b vs MultibodyPlant
+        m["dynamics_error_H"] = float(dyn[:, 2].max())
+        m["dynamics_error_b"] = float(dyn[:, 3].max())
 
     if wall_time is not None:
         wall = float(wall_time)
@@ -366,6 +374,12 @@ def summary_table(metrics: dict, config=None) -> str:
         ("COM RMS error (x, y) [m]", _fmt(m.get("com_rms_error"), ".4f"), "-", "-> 0 (Fig. 9)"),
         ("lateral drift [m]", _fmt(m.get("lateral_drift"), "+.3f"), "0", "-"),
         ("fell", "yes" if m.get("fell") else "no", "no", "no"),
+        (
+            "H, b vs MultibodyPlant (rel.)",
+            f"{_fmt(m.get('dynamics_error_H'), '.1e')}, {_fmt(m.get('dynamics_error_b'), '.1e')}",
+            "-",
+            "-",
+        ),
         ("wall time [s]", _fmt(m.get("wall_time"), ".2f"), "-", "-"),
         ("real-time factor", _fmt(m.get("real_time_factor"), ".2f"), "-", "-"),
     ]

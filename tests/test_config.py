@@ -115,6 +115,9 @@ INVALID = [  # (dotted field set, bad value, field named in the error)
     ("control_ticks", True, "control_ticks"),
     ("control_ticks", 100, "control_ticks"),  # 100 * 2**-10 s > step_period / 10
     ("plant", "mujoco", "plant"),
+    ("verify_every", -1, "verify_every"),
+    ("verify_every", 1.5, "verify_every"),
+    ("verify_every", True, "verify_every"),
     ("meshcat", 1, "meshcat"),
     ("gait.velocity", -0.01, "gait.velocity"),
     ("gait.velocity", 0.61, "gait.velocity"),

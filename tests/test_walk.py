@@ -31,6 +31,21 @@ def default_walk(request):
     return walk(10.0, plant=request.param)
 
 
+def test_verifier_in_the_walking_diagram():
+    """The walking diagram holds the MultibodyPlant verifier; verify_every = 0 leaves it out."""
+    config = WalkConfig(duration=0.05, verify_every=16)
+    wd = build_walking_diagram(config)
+    assert wd.verifier is not None and wd.verifier.period == 16 * config.time_step
+    log, wall = run_walk(config, wd=wd)
+    dyn = log["dynamics_error"]
+    assert dyn.shape == (log["t"].shape[0], 4)
+    # checks at t = 0, 16 h, 32 h, 48 h: the last sample holds the worst errors so far
+    assert 0.0 < dyn[-1, 2] < 1e-12 and 0.0 < dyn[-1, 3] < 1e-12, dyn[-1]
+    m = compute_metrics(log, wall)
+    assert m["dynamics_error_H"] == dyn[:, 2].max()
+    assert build_walking_diagram(WalkConfig(verify_every=0)).verifier is None
+
+
 def test_diagram_has_no_algebraic_loop():
     """The diagram builds (Drake rejects algebraic loops) and the plant has no feedthrough."""
     wd = build_walking_diagram(WalkConfig())
@@ -60,6 +75,11 @@ def test_default_walk_acceptance(default_walk):
     assert m["com_rms_error"] < 0.01, m["com_rms_error"]
     assert abs(m["lateral_drift"]) < 0.15
     assert wd.posture.qp.num_failures == 0
+    # The diagram's DynamicsVerifier checked H and b against MultibodyPlant at the simulated
+    # states every 0.5 s (21 checks): agreement to rounding (1e-12 relative: ~100x the
+    # observed ~1e-15, far below any modelling error).
+    assert wd.verifier is not None
+    assert m["dynamics_error_H"] < 1e-12 and m["dynamics_error_b"] < 1e-12, m
 
 
 @pytest.mark.slow
