@@ -16,20 +16,26 @@ For each model, on the same seeded random states (base anywhere, any attitude, j
                                 the hot-path pieces on a precomputed Kinematics (a fresh one
                                 per call, made outside the timing, so the link Jacobians that
                                 H and b share are computed inside each call)
-         step: kinematics + H + b   what the simulator does per step (Jacobians shared)
+         step: kinematics + H + b   the three separate calls on one state
+         dynamics.dynamics_terms(tree, x, v, g)
+                                the fused call: kinematics, H and b in one kernel call
+                                (the plant's and controller's hot path)
   Drake  CalcMassMatrix, CalcMassMatrixViaInverseDynamics, CalcBiasTerm (C v, no gravity)
          "warm": the state is set once per state outside the timed loop, so the repeated
            calls reuse Drake's cached kinematics (positions, velocities, composite inertias):
            the counterpart of our pieces on a precomputed Kinematics;
          "cold": SetPositions (AndVelocities) inside the timed loop, so every call recomputes
-           Drake's kinematics: the counterpart of our public calls.
+           Drake's kinematics: the counterpart of our public calls;
+         "H + b (cold)": SetPositionsAndVelocities, then the mass matrix (either method) and
+           CalcBiasTerm: the counterpart of the fused call.
 
 Each time is the median over --batches batches of the per-call time (a batch's time over its
 calls; a batch runs about --batch-time s). The batches go round-robin over all calls of a
 model and each ratio is the median of the ratios within a round, so a change of load on a
 shared machine hits both sides alike; the spread (25th-75th percentile) is printed too.
-Drake's calls go through pybind11 and return numpy arrays, as ours do. The issue's target:
-robot.mass_matrix(x) of biped20 within 2x of CalcMassMatrixViaInverseDynamics.
+Drake's calls go through pybind11 and return numpy arrays, as ours do. Targets (biped20):
+robot.mass_matrix(x) within 2x of CalcMassMatrixViaInverseDynamics, and the fused call
+dynamics_terms within 20 us.
 """
 
 from __future__ import annotations
@@ -97,15 +103,16 @@ def bench_model(name: str, num_states: int, batches: int, batch_time: float, see
     g = dynamics.GRAVITY_W
     n = len(states)
 
-    # Sanity: both sides compute the same H (to 1e-10 relative).
+    # Sanity: both sides compute the same H (to 1e-10 relative), separate and fused.
     perm = robot.velocity_permutation()
-    for q_d, kin in zip(qs, kins, strict=True):
+    for q_d, kin, x, v in zip(qs, kins, xs, vs, strict=True):
         plant.SetPositions(ctx, q_d)
         H_d = np.empty((robot.num_velocities,) * 2)
         H_d[np.ix_(perm, perm)] = plant.CalcMassMatrix(ctx)
-        err = np.abs(dynamics.mass_matrix(kin) - H_d).max() / np.abs(H_d).max()
-        if err > 1e-10:
-            raise RuntimeError(f"{name}: H differs from MultibodyPlant's by {err:.1e}")
+        for H in (dynamics.mass_matrix(kin), dynamics.dynamics_terms(tree, x, v, g)[1]):
+            err = np.abs(H - H_d).max() / np.abs(H_d).max()
+            if err > 1e-10:
+                raise RuntimeError(f"{name}: H differs from MultibodyPlant's by {err:.1e}")
 
     def ours(fn):
         def run(reps):
@@ -164,6 +171,18 @@ def bench_model(name: str, num_states: int, batches: int, batch_time: float, see
         dynamics.mass_matrix(kin)
         dynamics.rnea(kin, vs[i], None, g)
 
+    def drake_h_and_b(calc_mass_matrix):
+        def run(reps):
+            t0 = time.perf_counter()
+            for _ in range(reps):
+                for i in range(n):
+                    plant.SetPositionsAndVelocities(ctx, qvs[i])
+                    calc_mass_matrix(ctx)
+                    plant.CalcBiasTerm(ctx)
+            return time.perf_counter() - t0
+
+        return run
+
     cases = {
         "robot.mass_matrix(x)": ours(lambda i: robot.mass_matrix(xs[i])),
         "robot.bias(x, v)": ours(lambda i: robot.bias(xs[i], vs[i])),
@@ -173,6 +192,9 @@ def bench_model(name: str, num_states: int, batches: int, batch_time: float, see
             lambda k, i: dynamics.rnea(k, vs[i], None, g)
         ),
         "step: kinematics + H + b": ours(step),
+        "dynamics.dynamics_terms(tree, x, v, g)": ours(
+            lambda i: dynamics.dynamics_terms(tree, xs[i], vs[i], g)
+        ),
         "CalcMassMatrix (warm)": drake_warm(plant.CalcMassMatrix),
         "CalcMassMatrixViaInverseDynamics (warm)": drake_warm(
             plant.CalcMassMatrixViaInverseDynamics
@@ -183,6 +205,10 @@ def bench_model(name: str, num_states: int, batches: int, batch_time: float, see
             plant.CalcMassMatrixViaInverseDynamics, False
         ),
         "SetPositionsAndVelocities + CalcBiasTerm (cold)": drake_cold(plant.CalcBiasTerm, True),
+        "CalcMassMatrix + CalcBiasTerm: H + b (cold)": drake_h_and_b(plant.CalcMassMatrix),
+        "CalcMassMatrixViaInverseDynamics + CalcBiasTerm: H + b (cold)": drake_h_and_b(
+            plant.CalcMassMatrixViaInverseDynamics
+        ),
     }
     return per_call_times(cases, n, batches, batch_time)
 
@@ -198,8 +224,14 @@ RATIOS = [
     ("robot.bias(x, v)", "CalcBiasTerm (warm)"),
     ("robot.bias(x, v)", "SetPositionsAndVelocities + CalcBiasTerm (cold)"),
     ("dynamics.rnea(kin, v, None, g)", "CalcBiasTerm (warm)"),
+    ("dynamics.dynamics_terms(tree, x, v, g)", "CalcMassMatrix + CalcBiasTerm: H + b (cold)"),
+    (
+        "dynamics.dynamics_terms(tree, x, v, g)",
+        "CalcMassMatrixViaInverseDynamics + CalcBiasTerm: H + b (cold)",
+    ),
 ]
 TARGET = ("biped20.urdf", "robot.mass_matrix(x)", "CalcMassMatrixViaInverseDynamics (warm)")
+FUSED_TARGET = ("biped20.urdf", "dynamics.dynamics_terms(tree, x, v, g)", 20e-6)  # [s]
 
 
 def ratio(times: dict, a: str, b: str) -> float:
@@ -233,6 +265,11 @@ def format_tables(results: dict) -> str:
         r = ratio(results[model], a, b)
         verdict = "met" if r <= 2.0 else "NOT met"
         lines += ["", f"target ({model}: {a} <= 2 x {b}): {r:.2f} x, {verdict}"]
+    model, a, limit = FUSED_TARGET
+    if model in results:
+        t = float(np.median(results[model][a]))
+        verdict = "met" if t <= limit else "NOT met"
+        lines.append(f"target ({model}: {a} <= {limit * 1e6:.0f} us): {t * 1e6:.1f} us, {verdict}")
     return "\n".join(lines)
 
 

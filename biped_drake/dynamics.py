@@ -1,4 +1,4 @@
-"""Newton-Euler dynamics of a free-floating branching tree of revolute joints (numpy only).
+"""Newton-Euler dynamics of a free-floating branching tree of revolute joints (numpy + numba).
 
 This is the paper's inverse-dynamics recursion (Eqs 51-64, after Luh-Walker-Paul [19] and
 Walker-Orin [20]) written in *world-origin* spatial coordinates: every link's velocity,
@@ -10,11 +10,15 @@ In these coordinates the link-to-link transforms of Eqs 54-56 and 60-61 are iden
                              A_i = A_parent + S_i qdd_i + (V_i x S_i) qd_i,
   link force (Eqs 58-59):    F_i = I_i A_i + V_i x* (I_i V_i)   (gravity as A_0 = -g, Eq 51),
   backward pass (Eqs 60-61): F_sub_i = F_i + sum_{j in O_i} F_sub_j - (external forces),
-  projection (Eqs 62-64):    u_k = S_k . F_sub_k,
+  projection (Eqs 62-64):    u_k = S_k . F_sub_k.
 
-and the recursion over the tree becomes sums over an ancestor mask, which vectorizes. The
-mass matrix is the paper's "unit accelerations" construction: all 6+N columns
-(vdot = e_j, no velocity, no gravity) go through the same forward/backward pass at once.
+The mass matrix is the paper's "unit accelerations" construction: column j of H is u for
+vdot = e_j with no velocity and no gravity. That pass gives every link in the subtree of
+joint j's link the acceleration S_j (and the others none), so its backward pass at a link k
+is F_sub_k = Ic_k S_j, Ic_k = sum of I_i over the subtree of k when k lies in the subtree of
+j's link, and Ic_(j's link) S_j at the ancestors of j; H_kj = S_k . F_sub_k. Each column is
+thus one 6x6 product and one dot product per ancestor column: H = sum_i J_i^T I_i J_i over
+the links i, summed in subtree order (J_i = the columns of S that move link i, Eq 54).
 
 Generalized velocity (paper, DESIGN): v = [v_B (3), omega_B (3), omega (N)], v_B the velocity
 of the base origin in W, omega_B the base angular velocity in W. The base generalized force is
@@ -23,27 +27,28 @@ u_B = [f_B; n_B] with n_B the moment about the base origin, in W.
 The tree is given as arrays (see `Tree`), extracted once from a MultibodyPlant by
 `biped_drake.robot.RobotModel`. Link 0 is the base; links are in topological order.
 
-Speed (this is the simulator's inner loop; the arrays are tiny, so the cost is the number of
-numpy calls, not flops). Everything that does not depend on the state is precomputed in
-`Tree.__post_init__`, and each step of the recursion is one or two batched numpy calls:
+Speed (this is the simulator's inner loop; the arrays are tiny: biped20 has 21 links and
+26 velocities). The recursions are plain loops over the links in topological order,
+compiled by numba (`biped_drake._jit.kernel`), so a call costs its flops plus numba's
+dispatch (~0.3 us, plus ~0.1-0.4 us per array passed or returned), not one numpy call per
+operation as in a vectorized numpy version (kinematics + H + b of biped20: ~9 us here,
+~85 us in numpy):
 
-- joint transforms: X_PC(theta) = X_PF Rot(axis, theta) X_MC is affine in (sin, cos)
-  (Rodrigues, Eq 49: Rot = I + s [a x] + (1 - c) [a x]^2), so all of them are one batched
-  product of [1, s, c] with three precomputed 4x4 matrices per link;
-- link poses (the chain 0A_i = 0A_1 1A_2 ... of Fig. 5): a parallel prefix product over the
-  tree, ceil(log2(depth + 1)) batched 4x4 products for all links (3 for biped20) instead of
-  one per link or per depth;
-- joint axes and origins, link COMs: constant vectors in the child link frame, mapped to W by
-  the same batched product as the link's pseudo-inertia;
-- spatial inertias: the pseudo-inertia P_L = int [p; 1][p; 1]^T dm about the link origin
-  transforms as P_W = X_WL P_L X_WL^T, and the spatial inertia about Wo is a fixed linear map
-  of P_W (its second moment, first moment m p_WCm and mass);
-- the link Jacobians J_i = S masked by the ancestor mask (V_i = J_i v) are computed once per
-  `Kinematics` and shared by H and b; the backward pass and projection (Eqs 60-64) are then
-  one product J^T F for all columns (H) or for one (b);
-- cross products: bilinear, written as a fixed tensor (the spatial [V x] as V @ (6,36), the
-  3-vector a x b as (a b^T) @ (9,3)) and one einsum or matmul per batch.
+- `Tree.__post_init__` packs what does not depend on the state into two arrays per tree:
+  the topology (parent, velocity column of each link) and per-link constants, among them
+  the joint transform X_PC(theta) = X_PF Rot(axis, theta) X_MC as B0 + sin B1 + cos B2
+  (Rodrigues, Eq 49: Rot = I + s [a x] + (1 - c) [a x]^2);
+- one kernel per public function; `dynamics_terms` computes the kinematics, H and b in one
+  kernel call sharing the forward pass (the plant's and controller's hot path);
+- H by the unit-acceleration construction above (composite inertias of the subtrees);
+- `kinematics` and `dynamics_terms` fill arrays allocated by the caller (measured ~1 us
+  faster than returning 5-7 arrays allocated in the kernel); the other kernels return
+  their one or two arrays; `Kinematics.link_jacobians` is computed on first use;
+- the kernels do not check bounds: the wrappers check the lengths of x, v, vdot, gravity
+  and the point arrays, and the kernels the link indices of points.
 
+The machine code is cached in `__pycache__`: the first run compiles it (~10 s for all
+kernels, read-only input arrays being a variant of their own), later runs load it.
 Timings against MultibodyPlant: benchmarks/dynamics.py.
 """
 
@@ -54,56 +59,20 @@ from functools import cached_property
 
 import numpy as np
 
+from biped_drake._jit import kernel
+
 GRAVITY_W = np.array([0.0, 0.0, -9.81])  # [m/s^2], default gravity in W
 
+# Columns of Tree._cst, the per-link constants of the kernels (3x3 blocks row-major):
+# the joint transform X_PL(theta) = [R0 + s R1 + c R2, t0 + s t1 + c t2] (s, c of theta),
+# the joint axis in the parent frame (R_PF a) and the joint origin p_PF, the mass, the COM
+# in the link frame and the rotational inertia about the COM in the link frame.
+_R0, _R1, _R2, _T0, _T1, _T2 = 0, 9, 18, 27, 30, 33
+_AXIS_P, _P_PF, _MASS, _COM, _ICM = 36, 39, 42, 43, 46
+_NCST = 55
 
-def _levi_civita() -> np.ndarray:
-    """Return eps (3,3,3), the permutation symbol: (a x b)_k = eps_ijk a_i b_j."""
-    eps = np.zeros((3, 3, 3))
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        eps[i, j, k] = 1.0
-        eps[j, i, k] = -1.0
-    return eps
-
-
-_EPS = _levi_civita()
-_CROSS9 = _EPS.reshape(9, 3)  # a x b = (a_i b_j).ravel() @ _CROSS9, rows i*3 + j
-
-
-def _crm_basis() -> np.ndarray:
-    """Return B (6,36): crm(V) = (V @ B).reshape(6,6) is the spatial motion cross [V x]."""
-    out = np.zeros((6, 6, 6))
-    for i in range(6):
-        e = np.zeros(6)
-        e[i] = 1.0
-        w, u = skew(e[:3]), skew(e[3:])
-        out[i, :3, :3] = w  # [V x] = [[w x, 0], [v x, w x]]
-        out[i, 3:, 3:] = w
-        out[i, 3:, :3] = u
-    return out.reshape(6, 36)
-
-
-def _pseudo_to_spatial() -> np.ndarray:
-    """Return M (16,36): I_Wo = (P_W.ravel() @ M).reshape(6,6) for a pseudo-inertia P_W (4,4).
-
-    With P_W = [[Sigma, h], [h^T, m]] (Sigma = int p p^T dm about Wo, h = m p_WCm), the
-    rotational inertia about Wo is tr(Sigma) I - Sigma and the spatial inertia is
-    [[tr(Sigma) I - Sigma, [h x]], [[h x]^T, m I]]. The map is linear; it reads h from the
-    last column of P_W.
-    """
-    M = np.zeros((4, 4, 6, 6))
-    for r in range(3):
-        for s in range(3):
-            M[r, s, :3, :3] -= np.eye(3)[:, [r]] @ np.eye(3)[[s], :]  # -Sigma
-        for a in range(3):
-            M[r, r, a, a] += 1.0  # tr(Sigma) I
-        e = np.zeros(3)
-        e[r] = 1.0
-        M[r, 3, :3, 3:] = skew(e)  # [h x]
-        M[r, 3, 3:, :3] = -skew(e)  # [h x]^T
-    for a in range(3):
-        M[3, 3, 3 + a, 3 + a] = 1.0  # m I
-    return M.reshape(16, 36)
+_NO_LINKS = np.zeros(0, dtype=np.int64)
+_NO_POINTS = np.zeros((0, 3))
 
 
 @dataclass(frozen=True)
@@ -133,8 +102,12 @@ class Tree:
 
     def __post_init__(self) -> None:
         L = self.parent.shape[0]
-        N = self.damping.shape[0]
-        nv = 6 + N
+        # Topology for the kernels: parent (-1 for the base), velocity column (-1: none).
+        col = np.full(L, -1, dtype=np.int64)
+        col[self.col_link] = 6 + np.arange(self.col_link.shape[0])
+        topo = np.stack([np.asarray(self.parent, dtype=np.int64), col], axis=1)
+        topo[0, 0] = -1
+
         X_PF = np.zeros((L, 4, 4))
         X_PF[:, :3, :3] = self.R_PF
         X_PF[:, :3, 3] = self.p_PF
@@ -143,87 +116,33 @@ class Tree:
         X_MC[:, :3, :3] = self.R_MC
         X_MC[:, :3, 3] = self.p_MC
         X_MC[:, 3, 3] = 1.0
-        K_axis = skew(self.axis_F)
-
         # X_PC(theta) = X_PF Rot(axis, theta) X_MC with Rot = I + s K + (1 - c) K^2, K = [a x]
         # (Rodrigues, Eq 49), is B0 + s B1 + c B2 with B0 = X_PF (I + K^2) X_MC,
-        # B1 = X_PF K X_MC, B2 = -X_PF K^2 X_MC: one batched product of [1, s, c] per link
-        # with three constant 4x4 matrices. Base, welds and an extra identity element L (see
-        # the scan below) have B1 = B2 = 0.
+        # B1 = X_PF K X_MC, B2 = -X_PF K^2 X_MC. Base and welds have K = 0.
         K4 = np.zeros((L, 4, 4))
-        K4[:, :3, :3] = K_axis
-        is_joint = np.zeros(L, dtype=bool)
-        is_joint[self.col_link] = True
-        K4[~is_joint] = 0.0
+        K4[:, :3, :3] = skew(self.axis_F)
+        K4[col < 0] = 0.0
         K4sq = K4 @ K4
-        B = np.zeros((L + 1, 3, 4, 4))
-        B[:L, 0] = X_PF @ (np.eye(4) + K4sq) @ X_MC
-        B[:L, 1] = X_PF @ K4 @ X_MC
-        B[:L, 2] = -(X_PF @ K4sq @ X_MC)
-        B[0, 0] = np.eye(4)  # the base: overwritten by X_WB = [A_B, p_B]
-        B[L, 0] = np.eye(4)
-        # The angle of each element, as an index into x (base, welds, identity: any entry of
-        # x, here A_B[0, 0]; their B1 = B2 = 0).
-        x_index = np.full(L + 1, 3, dtype=int)
-        x_index[self.col_link] = 12 + np.arange(N)
-        coef0 = np.zeros((L + 1, 3))
-        coef0[:, 0] = 1.0
-        # Link poses by a parallel prefix product over the tree (pointer jumping): element i
-        # holds the transform from ancestor anc_i to i; each round composes it with the one of
-        # anc_i and jumps anc_i to anc_anc_i, so ceil(log2(depth + 1)) rounds give X_WL for
-        # all links. Element L is the identity (the "ancestor" of the base and of finished
-        # links).
-        anc = np.append(self.parent, L).astype(int)
-        anc[0] = L
-        scan = []
-        while np.any(anc[:L] != L):
-            scan.append(anc.copy())
-            anc = anc[anc]
-
-        # Constant columns in each link frame, mapped to W by X_WL at once: the pseudo-inertia
-        # P_L = [[Sigma_L, m c], [m c^T, m]] (Sigma_L = int p p^T dm about the link origin,
-        # = m c c^T + tr(I_cm)/2 I - I_cm), the COM, the joint axis and the joint origin (the
-        # axis is fixed in the child frame: Rot(a, theta) a = a; F and M share the origin).
-        R_CM = self.R_MC.transpose(0, 2, 1)
-        tr = np.trace(self.I_Lcm, axis1=1, axis2=2)
-        m = self.mass
-        C_L = np.zeros((L, 4, 7))
-        C_L[:, :3, :3] = (
-            m[:, None, None] * self.com_L[:, :, None] * self.com_L[:, None, :]
-            + 0.5 * tr[:, None, None] * np.eye(3)
-            - self.I_Lcm
+        B = np.stack(
+            [X_PF @ (np.eye(4) + K4sq) @ X_MC, X_PF @ K4 @ X_MC, -(X_PF @ K4sq @ X_MC)], axis=1
         )
-        C_L[:, :3, 3] = m[:, None] * self.com_L
-        C_L[:, 3, :3] = m[:, None] * self.com_L
-        C_L[:, 3, 3] = m
-        C_L[:, :3, 4] = self.com_L
-        C_L[:, 3, 4] = 1.0
-        C_L[:, :3, 5] = (R_CM @ self.axis_F[:, :, None])[:, :, 0]  # axis in C
-        C_L[:, :3, 6] = -(R_CM @ self.p_MC[:, :, None])[:, :, 0]  # p_CMo = joint origin in C
-        C_L[:, 3, 6] = 1.0
-
-        S0 = np.zeros((6, nv))
-        S0[3:, 0:3] = np.eye(3)
-        S0[0:3, 3:6] = np.eye(3)
-        # Link whose velocity V enters (V x S_k) qd_k for the columns k >= 3: the base for the
-        # base rotation (this gives the base's [0; v_B x omega_B]), else the joint's child
-        # link; the base translation columns have none (their term is zero).
-        a_index = np.concatenate([[0] * 3, self.col_link]).astype(int)
-        cache = {
-            "_X_PF": X_PF,
-            "_parent0": np.maximum(self.parent, 0),
-            "_B": B.reshape(L + 1, 3, 16),
-            "_coef0": coef0,
-            "_x_index": x_index,
-            "_scan": tuple(scan),
-            "_C_L": C_L,
-            "_S0": S0,
-            "_mask6": np.repeat(self.mask[:, None, :], 6, axis=1),  # (L,6,nv)
-            "_mask3": self.mask[:, 3:].copy(),  # (L,nv-3): the columns k >= 3
-            "_a_index": a_index,
-            "_flat_skew_pB": np.array([3, 3, 4, 4, 5, 5]) * nv + np.array([4, 5, 3, 5, 3, 4]),
-        }
-        for k, val in cache.items():
+        cst = np.zeros((L, _NCST))
+        for n, (r, t) in enumerate(((_R0, _T0), (_R1, _T1), (_R2, _T2))):
+            cst[:, r : r + 9] = B[:, n, :3, :3].reshape(L, 9)
+            cst[:, t : t + 3] = B[:, n, :3, 3]
+        # The joint axis is fixed by its own rotation, so in W it is R_WP R_PF a.
+        cst[:, _AXIS_P : _AXIS_P + 3] = np.einsum("lij,lj->li", self.R_PF, self.axis_F)
+        cst[:, _P_PF : _P_PF + 3] = self.p_PF
+        cst[:, _MASS] = self.mass
+        cst[:, _COM : _COM + 3] = self.com_L
+        cst[:, _ICM : _ICM + 9] = self.I_Lcm.reshape(L, 9)
+        for k, val in {
+            "_topo": topo,
+            "_cst": cst,
+            "_total_mass": float(self.mass.sum()),
+            "_shape": (L, 6 + self.damping.shape[0]),  # (L, nv)
+            "_nx": 12 + self.damping.shape[0],
+        }.items():
             object.__setattr__(self, k, val)
 
     @property
@@ -259,8 +178,32 @@ class Kinematics:
     @cached_property
     def link_jacobians(self) -> np.ndarray:
         """Return J (L,6,6+N): link spatial velocities about Wo in W are V_i = J[i] v."""
-        mask6 = self.tree._mask6 if self.tree is not None else self.mask[:, None, :]
-        return mask6 * self.S  # column k of link i: S_k if joint k moves link i (Eq 54)
+        return _link_jacobians_kernel(self.mask, self.S)
+
+    @cached_property
+    def _topo(self) -> np.ndarray:
+        """Return the (L,2) topology (parent, velocity column) the kernels recurse over."""
+        if self.tree is not None:
+            return self.tree._topo
+        return _topology_from_mask(self.mask, self.col_link)
+
+
+def _topology_from_mask(mask: np.ndarray, col_link: np.ndarray) -> np.ndarray:
+    """Return (L,2) [parent, column] of a tree known only by its ancestor mask.
+
+    The parent's columns are the link's own minus its joint column; any link with those
+    columns (the first in topological order) has the parent's velocity, and column k is
+    removed only at its own link, so the subtree sums of the backward pass are unchanged.
+    """
+    L = mask.shape[0]
+    topo = np.full((L, 2), -1, dtype=np.int64)
+    topo[col_link, 1] = 6 + np.arange(col_link.shape[0])
+    for i in range(1, L):
+        target = mask[i].copy()
+        if topo[i, 1] >= 0:
+            target[topo[i, 1]] = 0.0
+        topo[i, 0] = int(np.nonzero((mask[:i] == target).all(axis=1))[0][0])
+    return topo
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -287,20 +230,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def _cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Return a x b for rows a, b (n, 3): the bilinear map as one outer product and matmul."""
-    return (a[:, :, None] * b[:, None, :]).reshape(a.shape[0], 9) @ _CROSS9
-
-
-_CRM = _crm_basis()
-_P_TO_I = _pseudo_to_spatial()
-# G_p = [-[p x] | I] (3,6) of a point p: (p @ _P_TO_G).reshape(3, 6) + _G0, -[p x]_ab = eps_abc p_c.
-_P_TO_G = np.zeros((3, 3, 6))
-_P_TO_G[:, :, :3] = _EPS.transpose(2, 0, 1)
-_P_TO_G = _P_TO_G.reshape(3, 18)
-_G0 = np.concatenate([np.zeros((3, 3)), np.eye(3)], axis=1)
-
-
 def axis_angle_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
     """Return rotation matrices (n,3,3) about unit axes (n,3) by angles (n,) [rad] (Rodrigues)."""
     c = np.cos(angles)[:, None, None]
@@ -318,30 +247,6 @@ def rodrigues(w: np.ndarray) -> np.ndarray:
     return axis_angle_rotations(r[None, :], np.array([psi]))[0]
 
 
-def _link_poses(tree: Tree, x: np.ndarray) -> np.ndarray:
-    """Return X_WL (L,4,4): homogeneous link poses in W [m] at x = [p_B, A_B, theta]."""
-    L = tree.parent.shape[0]
-    th = x.take(tree._x_index)
-    coef = tree._coef0.copy()  # [1, sin, cos] per element
-    np.sin(th, out=coef[:, 1])
-    np.cos(th, out=coef[:, 2])
-    # All parent-to-child transforms X_PC = X_PF Rot(axis, theta) X_MC (Eqs 49-50) at once.
-    T = (coef[:, None, :] @ tree._B).reshape(L + 1, 4, 4)
-    T[0, :3, :3] = x[3:12].reshape(3, 3)  # 0A_1 = A_B
-    T[0, :3, 3] = x[0:3]
-    # 0A_i = 0A_1 1A_2 ... (Fig. 5), as a parallel prefix product over the tree.
-    for anc in tree._scan:
-        T = T.take(anc, axis=0) @ T
-    return T[:L]
-
-
-def forward_kinematics(tree: Tree, p_B: np.ndarray, A_B: np.ndarray, theta: np.ndarray):
-    """Return (X_WL (L,4,4), X_WF (L,4,4)): homogeneous link and joint frames in W [m]."""
-    x = np.concatenate([np.ravel(p_B), np.ravel(A_B), np.ravel(theta)]).astype(float)
-    X_WL = _link_poses(tree, x)
-    return X_WL, X_WL[tree._parent0] @ tree._X_PF
-
-
 def spatial_inertias(R_WL: np.ndarray, p_WCm: np.ndarray, tree: Tree) -> np.ndarray:
     """Return the links' spatial inertias about Wo in W (L,6,6), angular rows first."""
     m = tree.mass
@@ -356,53 +261,423 @@ def spatial_inertias(R_WL: np.ndarray, p_WCm: np.ndarray, tree: Tree) -> np.ndar
     return out
 
 
+# ---------------------------------------------------------------------------- kernels
+@kernel
+def _kinematics_fill(topo, cst, x, R_WL, p_WL, S, p_WCm, I_Wo):
+    """Fill the link poses, S (zeroed here), link COMs and spatial inertias at x."""
+    L = topo.shape[0]
+    S[:, :] = 0.0
+    # The base: 0A_1 = A_B (row-major in x), its origin p_B; base columns of S (velocity
+    # order [v_B, omega_B]): V_B = [omega_B; v_B + p_B x omega_B] about Wo.
+    for r in range(3):
+        p_WL[0, r] = x[r]
+        for c in range(3):
+            R_WL[0, r, c] = x[3 + 3 * r + c]
+        S[3 + r, r] = 1.0
+        S[r, 3 + r] = 1.0
+    S[3, 4] = -x[2]
+    S[3, 5] = x[1]
+    S[4, 3] = x[2]
+    S[4, 5] = -x[0]
+    S[5, 3] = -x[1]
+    S[5, 4] = x[0]
+    R_PL = np.empty((3, 3))
+    p_PL = np.empty(3)
+    z = np.empty(3)
+    o = np.empty(3)
+    for i in range(1, L):
+        P = topo[i, 0]
+        k = topo[i, 1]
+        s, c = 0.0, 0.0  # base and welds: B1 = B2 = 0
+        if k >= 0:
+            s = np.sin(x[6 + k])  # theta_j is x[12 + j], column k = 6 + j
+            c = np.cos(x[6 + k])
+        # Joint transform pA_i = X_PF Rot(axis, theta) X_MC (Eqs 49-50, Rodrigues).
+        for r in range(3):
+            for m in range(3):
+                e = 3 * r + m
+                R_PL[r, m] = cst[i, _R0 + e] + s * cst[i, _R1 + e] + c * cst[i, _R2 + e]
+            p_PL[r] = cst[i, _T0 + r] + s * cst[i, _T1 + r] + c * cst[i, _T2 + r]
+        # Link pose 0A_i = 0A_parent pA_i (Fig. 5).
+        for r in range(3):
+            acc = p_WL[P, r]
+            for m in range(3):
+                acc += R_WL[P, r, m] * p_PL[m]
+            p_WL[i, r] = acc
+            for cc in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += R_WL[P, r, m] * R_PL[m, cc]
+                R_WL[i, r, cc] = acc
+        if k >= 0:
+            # Motion subspace S_k = [z; p_WF x z]: joint axis z in W and the velocity of the
+            # point at Wo rotating about the axis through the joint origin p_WF (Eq 54).
+            for r in range(3):
+                az = 0.0
+                ao = p_WL[P, r]
+                for m in range(3):
+                    az += R_WL[P, r, m] * cst[i, _AXIS_P + m]
+                    ao += R_WL[P, r, m] * cst[i, _P_PF + m]
+                z[r] = az
+                o[r] = ao
+            S[0, k] = z[0]
+            S[1, k] = z[1]
+            S[2, k] = z[2]
+            S[3, k] = o[1] * z[2] - o[2] * z[1]
+            S[4, k] = o[2] * z[0] - o[0] * z[2]
+            S[5, k] = o[0] * z[1] - o[1] * z[0]
+    I_R = np.empty((3, 3))
+    for i in range(L):
+        # Link COM p_WCm = p_WL + R_WL c_L.
+        for r in range(3):
+            acc = p_WL[i, r]
+            for m in range(3):
+                acc += R_WL[i, r, m] * cst[i, _COM + m]
+            p_WCm[i, r] = acc
+        # Spatial inertia about Wo (Eqs 58-59 at Wo): [[I_Wcm + m [c]x [c]x^T, m [c]x],
+        # [m [c]x^T, m 1]], I_Wcm = R I_Lcm R^T, c = p_WCm.
+        mass = cst[i, _MASS]
+        for r in range(3):
+            for cc in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += R_WL[i, r, m] * cst[i, _ICM + 3 * m + cc]
+                I_R[r, cc] = acc
+        c0, c1, c2 = p_WCm[i, 0], p_WCm[i, 1], p_WCm[i, 2]
+        cc2 = c0 * c0 + c1 * c1 + c2 * c2
+        for r in range(3):
+            for cc in range(3):
+                acc = 0.0
+                for m in range(3):
+                    acc += I_R[r, m] * R_WL[i, cc, m]
+                acc -= mass * p_WCm[i, r] * p_WCm[i, cc]
+                if r == cc:
+                    acc += mass * cc2
+                I_Wo[i, r, cc] = acc
+                I_Wo[i, 3 + r, 3 + cc] = mass if r == cc else 0.0
+        I_Wo[i, 0, 3] = 0.0  # m [c x]
+        I_Wo[i, 0, 4] = -mass * c2
+        I_Wo[i, 0, 5] = mass * c1
+        I_Wo[i, 1, 3] = mass * c2
+        I_Wo[i, 1, 4] = 0.0
+        I_Wo[i, 1, 5] = -mass * c0
+        I_Wo[i, 2, 3] = -mass * c1
+        I_Wo[i, 2, 4] = mass * c0
+        I_Wo[i, 2, 5] = 0.0
+        for r in range(3):
+            for cc in range(3):
+                I_Wo[i, 3 + cc, r] = I_Wo[i, r, 3 + cc]  # m [c x]^T
+
+
+@kernel
+def _mass_matrix_fill(topo, S, I_Wo, H):
+    """Fill H (zeroed here) by Newton-Euler with vdot = e_j for every column j."""
+    L = topo.shape[0]
+    H[:, :] = 0.0
+    # Backward pass of the unit accelerations: the composite inertias Ic_i of the subtrees.
+    Ic = I_Wo.copy()
+    for i in range(L - 1, 0, -1):
+        P = topo[i, 0]
+        for r in range(6):
+            for c in range(6):
+                Ic[P, r, c] += Ic[i, r, c]
+    F = np.empty(6)
+    for i in range(L):
+        # Columns of link i: the base's six for the base, else its joint's (if any).
+        if i == 0:
+            j0, j1 = 0, 6
+        elif topo[i, 1] >= 0:
+            j0, j1 = topo[i, 1], topo[i, 1] + 1
+        else:
+            continue
+        for j in range(j0, j1):
+            # vdot = e_j: link force sum over the subtree F_sub = Ic_i S_j (Eqs 57-61) ...
+            for r in range(6):
+                acc = 0.0
+                for c in range(6):
+                    acc += Ic[i, r, c] * S[c, j]
+                F[r] = acc
+            # ... projected on the columns of link i and of its ancestors (Eqs 62-64).
+            a = i
+            while a >= 0:
+                if a == 0:
+                    k0, k1 = 0, 6
+                else:
+                    k0, k1 = topo[a, 1], topo[a, 1] + 1
+                    if k0 < 0:
+                        k1 = k0
+                for k in range(k0, k1):
+                    if a == i and k > j:
+                        continue  # the base block: each pair once
+                    acc = 0.0
+                    for r in range(6):
+                        acc += S[r, k] * F[r]
+                    H[k, j] = acc
+                    H[j, k] = acc
+                a = topo[a, 0]
+
+
+@kernel
+def _motion_fill(topo, S, v, vdot, a_base, V, A):
+    """Fill link velocities V (L,6) and accelerations A (L,6) (Eqs 51-56); A_0 gets a_base."""
+    L = topo.shape[0]
+    # The base (Eqs 51-53): V_B = S_B v_B; A_B = S_B vdot_B + Sdot_B v_B + a_base with
+    # Sdot_B v_B = [0; v_B x omega_B] (the rate of the [p_B x] block) and a_base = -g.
+    for r in range(6):
+        acc = 0.0
+        for k in range(6):
+            acc += S[r, k] * v[k]
+        V[0, r] = acc
+    A[0, 0] = 0.0
+    A[0, 1] = 0.0
+    A[0, 2] = 0.0
+    A[0, 3] = v[1] * v[5] - v[2] * v[4] + a_base[0]
+    A[0, 4] = v[2] * v[3] - v[0] * v[5] + a_base[1]
+    A[0, 5] = v[0] * v[4] - v[1] * v[3] + a_base[2]
+    if vdot is not None:
+        for r in range(6):
+            for k in range(6):
+                A[0, r] += S[r, k] * vdot[k]
+    for i in range(1, L):
+        P = topo[i, 0]
+        k = topo[i, 1]
+        for r in range(6):
+            V[i, r] = V[P, r]
+            A[i, r] = A[P, r]
+        if k < 0:
+            continue  # a weld moves with its parent
+        qd = v[k]
+        for r in range(6):
+            V[i, r] += S[r, k] * qd  # Eq 54
+        # (V_i x S_k) qd_k (Eqs 55-56), [V x] = [[w x, 0], [v x, w x]].
+        w0, w1, w2 = V[i, 0], V[i, 1], V[i, 2]
+        u0, u1, u2 = V[i, 3], V[i, 4], V[i, 5]
+        s0, s1, s2 = S[0, k], S[1, k], S[2, k]
+        t0, t1, t2 = S[3, k], S[4, k], S[5, k]
+        A[i, 0] += (w1 * s2 - w2 * s1) * qd
+        A[i, 1] += (w2 * s0 - w0 * s2) * qd
+        A[i, 2] += (w0 * s1 - w1 * s0) * qd
+        A[i, 3] += (u1 * s2 - u2 * s1 + w1 * t2 - w2 * t1) * qd
+        A[i, 4] += (u2 * s0 - u0 * s2 + w2 * t0 - w0 * t2) * qd
+        A[i, 5] += (u0 * s1 - u1 * s0 + w0 * t1 - w1 * t0) * qd
+        if vdot is not None:
+            for r in range(6):
+                A[i, r] += S[r, k] * vdot[k]
+
+
+@kernel
+def _rnea_fill(topo, S, I_Wo, v, vdot, gravity, point_links, point_p_W, point_f_W, u):
+    """Fill u (6+N,) by the recursive Newton-Euler passes (Eqs 51-64)."""
+    L = topo.shape[0]
+    V = np.empty((L, 6))
+    A = np.empty((L, 6))
+    _motion_fill(topo, S, v, vdot, -gravity, V, A)  # Eq 51: gravity as A_0 = -g
+    F = np.empty((L, 6))
+    h = np.empty(6)
+    for i in range(L):
+        # F_i = I_i A_i + V_i x* (I_i V_i), [V x*] = [[w x, v x], [0, w x]] (Eqs 57-59).
+        for r in range(6):
+            acc = 0.0
+            acc_a = 0.0
+            for c in range(6):
+                acc += I_Wo[i, r, c] * V[i, c]
+                acc_a += I_Wo[i, r, c] * A[i, c]
+            h[r] = acc
+            F[i, r] = acc_a
+        w0, w1, w2 = V[i, 0], V[i, 1], V[i, 2]
+        u0, u1, u2 = V[i, 3], V[i, 4], V[i, 5]
+        F[i, 0] += w1 * h[2] - w2 * h[1] + u1 * h[5] - u2 * h[4]
+        F[i, 1] += w2 * h[0] - w0 * h[2] + u2 * h[3] - u0 * h[5]
+        F[i, 2] += w0 * h[1] - w1 * h[0] + u0 * h[4] - u1 * h[3]
+        F[i, 3] += w1 * h[5] - w2 * h[4]
+        F[i, 4] += w2 * h[3] - w0 * h[5]
+        F[i, 5] += w0 * h[4] - w1 * h[3]
+    # External point forces f at p on their links: the wrench [p x f; f] about Wo (Eqs 60-61).
+    for n in range(point_links.shape[0]):
+        i = point_links[n]
+        if i < 0 or i >= L:
+            raise ValueError("point_links: link index out of range")
+        p0, p1, p2 = point_p_W[n, 0], point_p_W[n, 1], point_p_W[n, 2]
+        f0, f1, f2 = point_f_W[n, 0], point_f_W[n, 1], point_f_W[n, 2]
+        F[i, 0] -= p1 * f2 - p2 * f1
+        F[i, 1] -= p2 * f0 - p0 * f2
+        F[i, 2] -= p0 * f1 - p1 * f0
+        F[i, 3] -= f0
+        F[i, 4] -= f1
+        F[i, 5] -= f2
+    # Backward pass (Eqs 60-61) and projection u_k = S_k . F_sub_k (Eqs 62-64).
+    for i in range(L - 1, 0, -1):
+        k = topo[i, 1]
+        if k >= 0:
+            acc = 0.0
+            for r in range(6):
+                acc += S[r, k] * F[i, r]
+            u[k] = acc
+        P = topo[i, 0]
+        for r in range(6):
+            F[P, r] += F[i, r]
+    for k in range(6):
+        acc = 0.0
+        for r in range(6):
+            acc += S[r, k] * F[0, r]
+        u[k] = acc
+
+
+@kernel
+def _terms_fill(topo, cst, x, v, gravity, R_WL, p_WL, S, p_WCm, I_Wo, H, b):
+    """Fill the kinematics, H and b = C v + g at (x, v) (the three passes in one call)."""
+    _kinematics_fill(topo, cst, x, R_WL, p_WL, S, p_WCm, I_Wo)
+    _mass_matrix_fill(topo, S, I_Wo, H)
+    no_points = np.zeros((0, 3))
+    _rnea_fill(topo, S, I_Wo, v, None, gravity, np.zeros(0, np.int64), no_points, no_points, b)
+
+
+@kernel
+def _mass_matrix_kernel(topo, S, I_Wo):
+    nv = S.shape[1]
+    H = np.empty((nv, nv))
+    _mass_matrix_fill(topo, S, I_Wo, H)
+    return H
+
+
+@kernel
+def _rnea_kernel(topo, S, I_Wo, v, vdot, gravity, point_links, point_p_W, point_f_W):
+    u = np.empty(S.shape[1])
+    _rnea_fill(topo, S, I_Wo, v, vdot, gravity, point_links, point_p_W, point_f_W, u)
+    return u
+
+
+@kernel
+def _motion_bias_kernel(topo, S, v):
+    L = topo.shape[0]
+    V = np.empty((L, 6))
+    A = np.empty((L, 6))
+    _motion_fill(topo, S, v, None, np.zeros(3), V, A)
+    return V, A
+
+
+@kernel
+def _link_jacobians_kernel(mask, S):
+    L, nv = mask.shape
+    J = np.zeros((L, 6, nv))
+    for i in range(L):
+        for k in range(nv):
+            if mask[i, k] != 0.0:
+                for r in range(6):
+                    J[i, r, k] = S[r, k]
+    return J
+
+
+@kernel
+def _point_jacobians_kernel(mask, S, links, p_W):
+    m = links.shape[0]
+    nv = S.shape[1]
+    J = np.zeros((m, 3, nv))
+    for n in range(m):
+        if links[n] < 0 or links[n] >= mask.shape[0]:
+            raise ValueError("links: link index out of range")
+        p0, p1, p2 = p_W[n, 0], p_W[n, 1], p_W[n, 2]
+        for k in range(nv):
+            if mask[links[n], k] != 0.0:
+                # v_p = v_Wo + omega x p = [-[p x] | 1] V (Eq 65): S_lin,k - p x S_ang,k.
+                J[n, 0, k] = S[3, k] - (p1 * S[2, k] - p2 * S[1, k])
+                J[n, 1, k] = S[4, k] - (p2 * S[0, k] - p0 * S[2, k])
+                J[n, 2, k] = S[5, k] - (p0 * S[1, k] - p1 * S[0, k])
+    return J
+
+
+@kernel
+def _com_kernel(mass, total_mass, p_WCm):
+    out = np.zeros(3)
+    for i in range(mass.shape[0]):
+        for r in range(3):
+            out[r] += mass[i] * p_WCm[i, r]
+    for r in range(3):
+        out[r] /= total_mass
+    return out
+
+
+@kernel
+def _com_jacobian_kernel(mask, mass, total_mass, p_WCm, S):
+    L, nv = mask.shape
+    J = np.empty((3, nv))
+    for k in range(nv):
+        # Column k moves the links i with mask_ik = 1, of mass M_k and first moment h_k about
+        # Wo; each COM moves by S_lin,k + S_ang,k x p_WCm_i, so
+        # M J_com[:, k] = M_k S_lin,k - h_k x S_ang,k.
+        M_k, h0, h1, h2 = 0.0, 0.0, 0.0, 0.0
+        for i in range(L):
+            if mask[i, k] != 0.0:
+                M_k += mass[i]
+                h0 += mass[i] * p_WCm[i, 0]
+                h1 += mass[i] * p_WCm[i, 1]
+                h2 += mass[i] * p_WCm[i, 2]
+        J[0, k] = (M_k * S[3, k] - (h1 * S[2, k] - h2 * S[1, k])) / total_mass
+        J[1, k] = (M_k * S[4, k] - (h2 * S[0, k] - h0 * S[2, k])) / total_mass
+        J[2, k] = (M_k * S[5, k] - (h0 * S[1, k] - h1 * S[0, k])) / total_mass
+    return J
+
+
+# ---------------------------------------------------------------------- public functions
+def _check_length(name: str, a: np.ndarray, n: int) -> None:
+    """Raise ValueError unless a has shape (n,) (the kernels do not check their bounds)."""
+    if a.shape != (n,):
+        raise ValueError(f"{name}: expected shape ({n},), got {a.shape}")
+
+
+def _kinematics_arrays(tree: Tree, x: np.ndarray) -> tuple:
+    """Return (R_WL, p_WL, S, p_WCm, I_Wo) at x, filled by the kinematics kernel."""
+    _check_length("x", x, tree._nx)
+    empty = np.empty
+    L, nv = tree._shape
+    out = (empty((L, 3, 3)), empty((L, 3)), empty((6, nv)), empty((L, 3)), empty((L, 6, 6)))
+    _kinematics_fill(tree._topo, tree._cst, x, *out)
+    return out
+
+
+def forward_kinematics(tree: Tree, p_B: np.ndarray, A_B: np.ndarray, theta: np.ndarray):
+    """Return (X_WL (L,4,4), X_WF (L,4,4)): homogeneous link and joint frames in W [m]."""
+    x = np.concatenate([np.ravel(p_B), np.ravel(A_B), np.ravel(theta)]).astype(float)
+    R_WL, p_WL, *_ = _kinematics_arrays(tree, x)
+    X_WL = np.zeros((tree.num_links, 4, 4))
+    X_WL[:, :3, :3] = R_WL
+    X_WL[:, :3, 3] = p_WL
+    X_WL[:, 3, 3] = 1.0
+    X_PF = np.zeros_like(X_WL)
+    X_PF[:, :3, :3] = tree.R_PF
+    X_PF[:, :3, 3] = tree.p_PF
+    X_PF[:, 3, 3] = 1.0
+    return X_WL, X_WL[np.maximum(tree.parent, 0)] @ X_PF
+
+
 def kinematics(tree: Tree, x: np.ndarray) -> Kinematics:
     """Return the `Kinematics` of the paper configuration x = [p_B, A_B (row-major), theta]."""
-    L = tree.parent.shape[0]
-    p_B = x[0:3]
-    X_WL = _link_poses(tree, x)
-    # Constant link-frame columns in W: [X P_L | p_WCm | z_W | p_WJ] (homogeneous).
-    Y = X_WL @ tree._C_L  # (L,4,7)
-    P_W = Y[:, :, :4] @ X_WL.transpose(0, 2, 1).copy()  # pseudo-inertias about Wo, in W
-    I_Wo = (P_W.reshape(L, 16) @ _P_TO_I).reshape(L, 6, 6)  # spatial inertias (Eqs 58-59)
-    S = tree._S0.copy()
-    # Base columns: V_B = [omega_B; v_B + p_B x omega_B] (world origin): S[3:, 3:6] = [p_B x].
-    px, py, pz = p_B.tolist()
-    S.flat[tree._flat_skew_pB] = (-pz, py, pz, -px, -py, px)
-    if tree.col_link.shape[0]:
-        Yj = Y.take(tree.col_link, axis=0)
-        z_W = Yj[:, :3, 5]
-        S[0:3, 6:] = z_W.T
-        S[3:, 6:] = _cross_rows(Yj[:, :3, 6], z_W).T  # velocity of the point at Wo: p x z
-    return Kinematics(
-        R_WL=X_WL[:, :3, :3],
-        p_WL=X_WL[:, :3, 3],
-        S=S,
-        p_WCm=Y[:, :3, 4],
-        I_Wo=I_Wo,
-        mask=tree.mask,
-        col_link=tree.col_link,
-        tree=tree,
-    )
+    return Kinematics(*_kinematics_arrays(tree, x), tree.mask, tree.col_link, tree)
+
+
+def dynamics_terms(
+    tree: Tree, x: np.ndarray, v: np.ndarray, gravity: np.ndarray = GRAVITY_W
+) -> tuple[Kinematics, np.ndarray, np.ndarray]:
+    """Return (kinematics(tree, x), H (6+N, 6+N), b = C v + g (6+N,)) in one kernel call [SI].
+
+    Equal to kinematics, mass_matrix and rnea(kin, v, None, gravity) (no joint damping);
+    x (12+N,), v (6+N,) and gravity (3,) [m/s^2] are float arrays (lengths checked only).
+    """
+    L, nv = tree._shape
+    if x.shape != (nv + 6,) or v.shape != (nv,) or gravity.shape != (3,):
+        _check_length("x", x, nv + 6)
+        _check_length("v", v, nv)
+        _check_length("gravity", gravity, 3)
+    empty = np.empty
+    R_WL, p_WL, S = empty((L, 3, 3)), empty((L, 3)), empty((6, nv))
+    p_WCm, I_Wo, H, b = empty((L, 3)), empty((L, 6, 6)), empty((nv, nv)), empty(nv)
+    _terms_fill(tree._topo, tree._cst, x, v, gravity, R_WL, p_WL, S, p_WCm, I_Wo, H, b)
+    return Kinematics(R_WL, p_WL, S, p_WCm, I_Wo, tree.mask, tree.col_link, tree), H, b
 
 
 def mass_matrix(kin: Kinematics) -> np.ndarray:
-    """Return H (6+N, 6+N) by Newton-Euler with vdot = e_j for all columns at once [SI]."""
-    L, nv = kin.mask.shape
-    J = kin.link_jacobians  # (L,6,nv): column j is A_i for vdot = e_j (Eqs 51-56)
-    F = kin.I_Wo @ J  # (L,6,nv): link forces (Eqs 57-59), no velocity terms
-    # Backward pass and projection (Eqs 60-64) in one product: H_kj = S_k . F_sub_k(e_j)
-    # = sum_i mask_ik S_k . F_i(e_j) = sum_i J_i[:, k] . F_i[:, j], i.e. H = J^T F over the
-    # stacked 6L rows.
-    return J.reshape(6 * L, nv).T @ F.reshape(6 * L, nv)
-
-
-def _motion_constants(kin: Kinematics):
-    """Return (mask columns k >= 3, link index of the velocity in (V x S_k) for k >= 3)."""
-    tree = kin.tree
-    if tree is not None:
-        return tree._mask3, tree._a_index
-    return kin.mask[:, 3:], np.concatenate([[0] * 3, kin.col_link]).astype(int)
+    """Return H (6+N, 6+N) by Newton-Euler with vdot = e_j for all columns [SI]."""
+    return _mass_matrix_kernel(kin._topo, kin.S, kin.I_Wo)
 
 
 def motion_bias(kin: Kinematics, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -411,13 +686,8 @@ def motion_bias(kin: Kinematics, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     World-origin coordinates, angular first, no gravity (Eqs 52-56 with qdd = 0): A0_i is
     Jdot_i v, the velocity-product part of the link acceleration.
     """
-    L, nv = kin.mask.shape
-    mask3, a_index = _motion_constants(kin)
-    Jf = kin.link_jacobians.reshape(6 * L, nv)
-    V = (Jf @ v).reshape(L, 6)
-    crm = (V @ _CRM).reshape(L, 6, 6)
-    c = np.einsum("kij,jk->ki", crm.take(a_index, axis=0), kin.S[:, 3:] * v[3:])
-    return V, mask3 @ c
+    _check_length("v", v, kin.S.shape[1])
+    return _motion_bias_kernel(kin._topo, kin.S, v)
 
 
 def rnea(
@@ -430,52 +700,42 @@ def rnea(
     point_f_W: np.ndarray | None = None,
 ) -> np.ndarray:
     """Return u (6+N,) with H vdot + C v + g = u + K f_ext (Eqs 51-64, no joint damping)."""
-    L, nv = kin.mask.shape
-    mask3, a_index = _motion_constants(kin)
-    Jf = kin.link_jacobians.reshape(6 * L, nv)
-    VA = np.empty((L, 6, 2))  # link spatial velocities and accelerations, side by side
-    V = VA[:, :, 0]
-    np.matmul(Jf, v, out=V.reshape(6 * L))  # V_i = sum_k mask_ik S_k qd_k (Eqs 52, 54)
-    crm = (V @ _CRM).reshape(L, 6, 6)  # [V_i x] per link
-    # Velocity-product accelerations (V_i x S_i) qd_i of the columns k >= 3 (Eqs 55-56); the
-    # base rotation columns, with V_B, give the base's [0; v_B x omega_B].
-    c = np.einsum("kij,jk->ki", crm.take(a_index, axis=0), kin.S[:, 3:] * v[3:])
-    c[0, 3:] -= gravity  # Eq 51: gravity as an upward acceleration of the base
-    A = VA[:, :, 1]
-    np.matmul(mask3, c, out=A)  # A_i = sum_k mask_ik c_k (+ J_i vdot below)
+    nv = kin.S.shape[1]
+    _check_length("v", v, nv)
     if vdot is not None:
-        A += (Jf @ vdot).reshape(L, 6)
-    IVA = kin.I_Wo @ VA  # (L,6,2): momenta I V and I A
-    # F = I A + V x* (I V), with [V x*] = -[V x]^T (Eqs 57-59).
-    F = IVA[:, :, 1] - np.einsum("lji,lj->li", crm, IVA[:, :, 0])
+        _check_length("vdot", vdot, nv)
+    _check_length("gravity", gravity, 3)
     if point_f_W is not None and len(point_f_W):
+        point_links = np.asarray(point_links, dtype=np.int64).reshape(-1)
         point_p_W = np.asarray(point_p_W, dtype=float).reshape(-1, 3)
         point_f_W = np.asarray(point_f_W, dtype=float).reshape(-1, 3)
-        f_sp = np.concatenate([_cross_rows(point_p_W, point_f_W), point_f_W], axis=1)
-        np.subtract.at(F, point_links, f_sp)  # Eqs 60-61: external forces on the links
-    # Backward pass and projection (Eqs 60-64): u_k = S_k . sum_i mask_ik F_i = J^T F.
-    return F.reshape(6 * L) @ Jf
+        m = point_links.shape[0]
+        if point_p_W.shape[0] != m or point_f_W.shape[0] != m:
+            raise ValueError(
+                f"point_p_W, point_f_W: expected {m} points (point_links), got "
+                f"{point_p_W.shape[0]} and {point_f_W.shape[0]}"
+            )
+    else:
+        point_links, point_p_W, point_f_W = _NO_LINKS, _NO_POINTS, _NO_POINTS
+    return _rnea_kernel(
+        kin._topo, kin.S, kin.I_Wo, v, vdot, gravity, point_links, point_p_W, point_f_W
+    )
 
 
 def point_jacobians(kin: Kinematics, links: np.ndarray, p_W: np.ndarray) -> np.ndarray:
     """Return J (m,3,6+N): world velocity v_p = J v of world points p_W (m,3) fixed on links."""
-    m = p_W.shape[0]
-    # v_p = v_Wo + omega x p = [-[p x] | I] V (Eq 65), V = S v over the columns that move the
-    # link: J = G_p S masked, with G_p = [-[p x] | I] affine in p (one product for all points).
-    G = (p_W @ _P_TO_G).reshape(m, 3, 6) + _G0
-    return (G @ kin.S) * kin.mask.take(links, axis=0)[:, None, :]
+    if p_W.shape != (links.shape[0], 3):
+        raise ValueError(
+            f"p_W: expected shape ({links.shape[0]}, 3) for the links, got {p_W.shape}"
+        )
+    return _point_jacobians_kernel(kin.mask, kin.S, links, p_W)
 
 
 def center_of_mass(tree: Tree, kin: Kinematics) -> np.ndarray:
     """Return p_WCm (3,) [m], the whole robot's center of mass in W."""
-    return tree.mass @ kin.p_WCm / tree.mass.sum()
+    return _com_kernel(tree.mass, tree._total_mass, kin.p_WCm)
 
 
 def com_jacobian(tree: Tree, kin: Kinematics) -> np.ndarray:
     """Return J_com (3, 6+N): the COM velocity in W is J_com v."""
-    m = tree.mass
-    # Column k moves the links i with mask_ik = 1, of mass M_k and first moment h_k about Wo;
-    # each COM moves by S_lin,k + S_ang,k x p_WCm_i, so M J_com[:, k] = M_k S_lin,k - h_k x S_ang,k.
-    M_k = m @ kin.mask
-    h = kin.mask.T @ (m[:, None] * kin.p_WCm)  # (nv,3)
-    return (kin.S[3:] * M_k - _cross_rows(h, kin.S[:3].T).T) / m.sum()
+    return _com_jacobian_kernel(kin.mask, tree.mass, tree._total_mass, kin.p_WCm, kin.S)

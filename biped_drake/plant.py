@@ -338,9 +338,8 @@ class ImpulsePlant(LeafSystem):
         else:
             tau = self._zero_tau
         robot = self.robot
-        kin = robot.kinematics(x)  # memoized: a controller reading the same x computed it
-        H = robot.mass_matrix(x, kin)
-        b = robot.bias(x, v, kin, self.gravity)
+        # memoized: a controller reading the same state computed them
+        kin, H, b = robot.dynamics_terms(x, v, self.gravity)
         dfb = -h * b  # Eq 66: h (u - b) with u = [0; tau - D omega] (Eq 62: viscous damping)
         dfb[6:] += h * (tau - self._damping * v[6:])
 

@@ -106,6 +106,12 @@ def _vector(name: str, value, size: int) -> np.ndarray:
     return arr
 
 
+def _freeze(*arrays) -> None:
+    """Make the memoized arrays read-only (callers share them)."""
+    for a in arrays:
+        a.flags.writeable = False
+
+
 class RobotModel:
     """A floating tree of revolute joints read from a model file (URDF or SDFormat)."""
 
@@ -113,7 +119,8 @@ class RobotModel:
         self._source = source
         self.plant = plant
         self.plant_context = plant.CreateDefaultContext()
-        self._memo = {"x": None, "kin": None, "H": None, "b_v": None, "b_g": None, "b": None}
+        # the last state's dynamics (keys: the bytes of x, and of v and gravity for b)
+        self._memo = {"x": None, "kin": None, "H": None, "b_key": None, "b": None}
         self._extract(scene_graph)
 
     # ------------------------------------------------------------------ construction
@@ -430,18 +437,39 @@ class RobotModel:
     def kinematics(self, x) -> Kinematics:
         """Return link poses and spatial quantities at x (no validation: hot path).
 
-        The last result is memoized: the plant and the controller evaluate the same state
-        each tick, so the second call is a lookup. Returned arrays are read-only.
+        The last result is memoized (keyed by x's bytes): the plant and the controllers
+        evaluate the same state each tick, so the second call is a lookup. Returned arrays
+        are read-only.
         """
         x = np.asarray(x, dtype=float)
         memo = self._memo
-        if memo["x"] is not None and np.array_equal(x, memo["x"]):
+        key = x.tobytes()
+        if key == memo["x"]:
             return memo["kin"]
         kin = dynamics.kinematics(self.tree, x)
-        for arr in (kin.R_WL, kin.p_WL, kin.S, kin.p_WCm, kin.I_Wo):
-            arr.setflags(write=False)
-        memo.update(x=x.copy(), kin=kin, H=None, b_v=None, b_g=None, b=None)
+        _freeze(kin.R_WL, kin.p_WL, kin.S, kin.p_WCm, kin.I_Wo)
+        memo.update(x=key, kin=kin, H=None, b_key=None, b=None)
         return kin
+
+    def dynamics_terms(self, x, v, gravity=None) -> tuple[Kinematics, np.ndarray, np.ndarray]:
+        """Return (kinematics, H (6+N, 6+N), b = C v + g (6+N,)) at (x, v) [SI], memoized.
+
+        No validation (hot path: the plant's step and the whole-body controller). One
+        compiled pass (`dynamics.dynamics_terms`) when x is new; lookups when the same
+        (x, v, gravity) was asked before. Returned arrays are read-only.
+        """
+        x = np.asarray(x, dtype=float)
+        v = np.asarray(v, dtype=float)
+        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
+        memo = self._memo
+        key = x.tobytes()
+        if key == memo["x"]:
+            kin = memo["kin"]
+            return kin, self.mass_matrix(x, kin), self.bias(x, v, kin, g)
+        kin, H, b = dynamics.dynamics_terms(self.tree, x, v, g)
+        _freeze(kin.R_WL, kin.p_WL, kin.S, kin.p_WCm, kin.I_Wo, H, b)
+        memo.update(x=key, kin=kin, H=H, b_key=v.tobytes() + g.tobytes(), b=b)
+        return kin, H, b
 
     def mass_matrix(self, x, kin: Kinematics | None = None) -> np.ndarray:
         """Return H(x) (6+N, 6+N), Newton-Euler with vdot = e_j (paper) [SI]."""
@@ -464,17 +492,14 @@ class RobotModel:
         g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
         v = np.asarray(v, float)
         memo = self._memo
-        if (
-            memo["kin"] is kin
-            and memo["b"] is not None
-            and np.array_equal(v, memo["b_v"])
-            and np.array_equal(g, memo["b_g"])
-        ):
-            return memo["b"]
+        if memo["kin"] is kin:
+            key = v.tobytes() + g.tobytes()
+            if key == memo["b_key"]:
+                return memo["b"]
         b = dynamics.rnea(kin, v, None, g)
         b.setflags(write=False)
         if memo["kin"] is kin:
-            memo.update(b_v=v.copy(), b_g=g.copy(), b=b)
+            memo.update(b_key=key, b=b)
         return b
 
     def gravity(self, x, gravity=None) -> np.ndarray:

@@ -1,10 +1,10 @@
 """The fast paths of biped_drake.dynamics against plain references, and diagrams/robot_info.py.
 
 tests/test_robot.py checks H, b, g, u, K and the COM against MultibodyPlant; these tests pin
-the pieces that the speed work rewrote (link poses by a parallel prefix product, spatial
-inertias from pseudo-inertias, joint columns from link-frame constants, the shared link
-Jacobians, point forces in rnea) against direct per-link formulas, including a tree whose
-joint frames are not the child link frames (which the URDF models never have).
+the pieces of the compiled kernels (link poses from the Rodrigues joint-transform constants,
+spatial inertias, joint columns, link Jacobians, H by subtree composite inertias, point
+forces in rnea, the fused dynamics_terms) against direct per-link formulas, including a tree
+whose joint frames are not the child link frames (which the URDF models never have).
 """
 
 import dataclasses
@@ -174,7 +174,7 @@ def test_rnea_point_forces_are_minus_k_transpose_f(robot):
 
 
 def test_link_jacobians_cached_and_unchanged_by_calls(robot):
-    """H and b share one link-Jacobian array; calling them leaves the Kinematics unchanged."""
+    """link_jacobians is computed once; calling H and b leaves the Kinematics unchanged."""
     rng = np.random.default_rng(27)
     x = random_x(robot, rng)
     v = rng.normal(size=robot.num_velocities)
@@ -198,6 +198,88 @@ def test_com_jacobian_matches_point_jacobians_of_link_coms(robot):
     J = dynamics.point_jacobians(kin, np.arange(tree.num_links), kin.p_WCm)
     expect = np.tensordot(tree.mass, J, axes=1) / tree.mass.sum()
     assert rel_err(dynamics.com_jacobian(tree, kin), expect) < RTOL
+
+
+def test_dynamics_terms_equal_separate_calls(robot):
+    """The fused call returns exactly kinematics, mass_matrix and rnea(v, None, g)'s arrays."""
+    rng = np.random.default_rng(29)
+    tree = robot.tree
+    for _ in range(5):
+        x = random_x(robot, rng)
+        v = rng.normal(size=robot.num_velocities)
+        g = rng.normal(size=3) * 10.0
+        kin, H, b = dynamics.dynamics_terms(tree, x, v, g)
+        ref = dynamics.kinematics(tree, x)
+        # Same compiled passes on the same inputs in the same order: bitwise equal.
+        for name in ("R_WL", "p_WL", "S", "p_WCm", "I_Wo"):
+            assert np.array_equal(getattr(kin, name), getattr(ref, name)), name
+        assert kin.tree is tree and kin.mask is tree.mask and kin.col_link is tree.col_link
+        assert np.array_equal(H, dynamics.mass_matrix(ref))
+        assert np.array_equal(b, dynamics.rnea(ref, v, None, g))
+
+
+def test_dynamics_terms_match_multibodyplant_and_are_fresh(robot):
+    """Fused H and b (default gravity) equal Drake's; each call returns new arrays."""
+    rng = np.random.default_rng(30)
+    plant, ctx = robot.plant, robot.plant_context
+    perm = robot.velocity_permutation()
+    nv = robot.num_velocities
+    previous = None
+    for _ in range(5):
+        x = random_x(robot, rng)
+        v = rng.normal(size=nv)
+        q_d, v_d = robot.to_drake(x, v)
+        plant.SetPositions(ctx, q_d)
+        plant.SetVelocities(ctx, v_d)
+        kin, H, b = dynamics.dynamics_terms(robot.tree, x, v)
+        H_d = np.empty((nv, nv))
+        H_d[np.ix_(perm, perm)] = plant.CalcMassMatrix(ctx)
+        b_d = np.empty(nv)
+        b_d[perm] = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+        # test_robot's tolerance for MultibodyPlant: observed ~1e-15 relative.
+        assert rel_err(H, H_d) < 1e-10
+        assert rel_err(b, b_d) < 1e-10
+        if previous is not None:  # no buffer reuse: the last results are unchanged
+            kin0, H0, b0, copies = previous
+            for arr, copy in zip((kin0.S, kin0.I_Wo, H0, b0), copies, strict=True):
+                assert np.array_equal(arr, copy)
+        previous = (kin, H, b, [a.copy() for a in (kin.S, kin.I_Wo, H, b)])
+
+
+def test_mass_matrix_is_sum_over_links_of_jacobian_quadratic_forms(robot):
+    """H (composite inertias of the subtrees) equals sum_i J_i^T I_i J_i link by link."""
+    rng = np.random.default_rng(31)
+    for _ in range(5):
+        kin = dynamics.kinematics(robot.tree, random_x(robot, rng))
+        J = kin.link_jacobians
+        expect = np.einsum("lai,lab,lbj->ij", J, kin.I_Wo, J)
+        assert rel_err(dynamics.mass_matrix(kin), expect) < RTOL
+
+
+def test_bad_lengths_and_link_indices_raise():
+    """Wrong vector lengths or link indices: ValueError naming the argument (no bad reads)."""
+    robot = RobotModel.from_file(model_path("biped14.urdf"))
+    tree, nv = robot.tree, robot.num_velocities
+    x = random_x(robot, np.random.default_rng(32))
+    v, g = np.zeros(nv), dynamics.GRAVITY_W
+    kin = dynamics.kinematics(tree, x)
+    cases = [
+        ("x", lambda: dynamics.kinematics(tree, x[:-1])),
+        ("x", lambda: dynamics.dynamics_terms(tree, x[:-1], v, g)),
+        ("v", lambda: dynamics.dynamics_terms(tree, x, v[:-1], g)),
+        ("gravity", lambda: dynamics.dynamics_terms(tree, x, v, g[:2])),
+        ("v", lambda: dynamics.rnea(kin, v[:-1], None, g)),
+        ("vdot", lambda: dynamics.rnea(kin, v, v[:-1], g)),
+        ("gravity", lambda: dynamics.rnea(kin, v, None, np.zeros(4))),
+        ("v", lambda: dynamics.motion_bias(kin, v[:-1])),
+        ("point_links", lambda: dynamics.rnea(kin, v, None, g, [tree.num_links], x[:3], x[:3])),
+        ("point_p_W", lambda: dynamics.rnea(kin, v, None, g, [1, 2], x[:3], x[:6])),
+        ("links", lambda: dynamics.point_jacobians(kin, np.array([-1]), np.zeros((1, 3)))),
+        ("p_W", lambda: dynamics.point_jacobians(kin, np.array([1, 2]), np.zeros((1, 3)))),
+    ]
+    for name, call in cases:
+        with pytest.raises(ValueError, match=name):
+            call()
 
 
 # ---------------------------------------------------------------------- diagrams/robot_info.py
