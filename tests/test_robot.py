@@ -370,3 +370,36 @@ def test_random_state_is_valid_and_seeded():
     assert np.array_equal(x1, x2) and np.array_equal(v1, v2)
     r.check_x(x1)  # raises if A_B is not a rotation
     assert v1.shape == (r.num_velocities,) and np.all(np.abs(x1[12:]) <= 1.5)
+
+
+def test_memoized_dynamics_follow_the_state(robot):
+    """RobotModel's memo (keyed by the bytes of x, v, gravity) never returns a stale H or b.
+
+    Each call's answer is compared with a fresh, unmemoized computation after changing x in
+    place, v only, gravity only, and after interleaving kinematics/bias/dynamics_terms calls.
+    Exact equality: the memo must return the very same numbers the kernels give.
+    """
+    rng = np.random.default_rng(11)
+    tree = robot.tree
+    x, v, _ = random_state(robot, rng)
+    g = np.array([0.0, 0.0, -9.81])
+
+    def fresh(x, v, g):
+        kin = dynamics.kinematics(tree, x)
+        return dynamics.mass_matrix(kin), dynamics.rnea(kin, v, None, g)
+
+    for _ in range(4):
+        kin, H, b = robot.dynamics_terms(x, v, g)
+        H0, b0 = fresh(x, v, g)
+        assert np.array_equal(H, H0) and np.array_equal(b, b0)
+        assert robot.kinematics(x) is kin  # a lookup
+        assert robot.bias(x, v, kin, g) is b
+        assert not H.flags.writeable and not b.flags.writeable
+        v2 = v + rng.normal(size=v.shape)  # same x, new v: b recomputed, H kept
+        kin2, H2, b2 = robot.dynamics_terms(x, v2, g)
+        assert kin2 is kin and H2 is H and np.array_equal(b2, fresh(x, v2, g)[1])
+        g2 = g + rng.normal(size=3)  # new gravity only
+        assert np.array_equal(robot.dynamics_terms(x, v2, g2)[2], fresh(x, v2, g2)[1])
+        x[12:] += rng.normal(size=robot.num_joints) * 0.1  # x changed in place
+        x[0:3] += rng.normal(size=3)
+        assert np.array_equal(robot.mass_matrix(x, robot.kinematics(x)), fresh(x, v, g)[0])
