@@ -9,18 +9,24 @@ Timing (all on the plant's tick grid, h = time_step; tick n is time n h):
 - The lower layer (hybrid position/force control, `legs.WholeBodyForceControl`) is the
   controller's torque output: computed from the plant state of the same tick, no delay.
   The plant's outputs depend on its state only, so this feedthrough makes no algebraic loop.
+
+Cost: the per-tick paths (the torque output, the planner's idle ticks) read the gait phase
+from a table of one two-step cycle (`TickPhases`, built from `GaitSchedule.phase`) and do their
+arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake import dynamics, pendulum
+from biped_drake._jit import kernel
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, quintic
-from biped_drake.legs import Leg, WholeBodyForceControl, foot_jacobian, solve_leg_ik
+from biped_drake.legs import Leg, WholeBodyForceControl, solve_leg_ik_velocity
 from biped_drake.posture import FootWrenchQP, PostureGains, posture_feedback
 from biped_drake.robot import RobotModel
 
@@ -41,6 +47,87 @@ PLAN_SIZE = 31
 def other(side: int) -> int:
     """Return the other foot."""
     return LEFT if side == RIGHT else RIGHT
+
+
+class TickPhases:
+    """Per-tick gait lookups without building a `Phase`: the schedule's support code and
+    step starts repeat every two steps from the start tick (the stance feet alternate)."""
+
+    def __init__(self, schedule: GaitSchedule):
+        self.time_step = schedule.time_step
+        self.start = schedule.start_ticks
+        self.step_ticks = schedule.step_ticks
+        self.cycle = 2 * schedule.step_ticks
+        self.support_before = schedule.phase(self.start - 1).support
+        self.support_cycle = [schedule.phase(self.start + i).support for i in range(self.cycle)]
+
+    def tick(self, t: float) -> int:
+        """Return the tick index of time t [s] (as `GaitSchedule.tick`)."""
+        return int(round(t / self.time_step))
+
+    def support(self, n: int) -> int:
+        """Return `GaitSchedule.phase(n).support`."""
+        if n < self.start:
+            return self.support_before
+        return self.support_cycle[(n - self.start) % self.cycle]
+
+    def step_start(self, n: int) -> bool:
+        """Return `GaitSchedule.phase(n).step_start`."""
+        return n >= self.start and (n - self.start) % self.step_ticks == 0
+
+
+def swing_reference(p_start, p_end, height: float, m: float, duration: float):
+    """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m.
+
+    Eqs 43-44 as `pendulum.swing_position` / `swing_velocity` (same arithmetic, scalar math,
+    no argument checks: the schedule gives m in [0, 1], the plan the end points).
+    """
+    a, b = math.pi * m, 2.0 * math.pi * m
+    s, lift = (1.0 - math.cos(a)) / 2.0, height * (1.0 - math.cos(b)) / 2.0
+    ds, dlift = math.pi / 2.0 * math.sin(a), height * math.pi * math.sin(b)
+    p = np.empty(3)
+    v = np.empty(3)
+    for i in range(3):
+        d = float(p_end[i]) - float(p_start[i])
+        p[i] = float(p_start[i]) + s * d
+        v[i] = ds * d
+    p[2] += lift
+    v[2] += dlift
+    v /= duration
+    return p, v
+
+
+@kernel
+def _servo_acceleration(ref, theta, thetadot, t, kp, kd, qdd):
+    """qdd <- the joint servo acceleration [rad/s^2] from the held references at time t.
+
+    ref = [theta_ref, thetadot_ref, thetaddot_ref, t_ref] extrapolated to t (second-order
+    hold), then a PD: qdd = acc + kp (pos - theta) + kd (vel - thetadot).
+    """
+    N = theta.shape[0]
+    dt = t - ref[3 * N]
+    for i in range(N):
+        acc = ref[2 * N + i]
+        vel = ref[N + i] + acc * dt
+        pos = ref[i] + (ref[N + i] + 0.5 * acc * dt) * dt
+        qdd[i] = acc + kp * (pos - theta[i]) + kd * (vel - thetadot[i])
+
+
+@kernel
+def _clip_effort(tau, effort):
+    """Clip tau to +-effort in place; return True if any entry was clipped (or is nan)."""
+    hit = False
+    for i in range(tau.shape[0]):
+        e = effort[i]
+        if tau[i] > e:
+            tau[i] = e
+            hit = True
+        elif tau[i] < -e:
+            tau[i] = -e
+            hit = True
+        elif tau[i] != tau[i]:
+            hit = True
+    return hit
 
 
 class RobotState:
@@ -71,6 +158,17 @@ class WalkingReference:
         self.t_join = max(self.t0 - 0.5 * schedule.step_period, 0.5 * self.t0)
         p, v, a = gait.reference(self.t_join)
         self.x1, self.v1, self.a1 = (np.asarray(z, dtype=float).reshape(2) for z in (p, v, a))
+        # The command at every tick up to the start (the posture target before walking), in
+        # one vectorized evaluation: rows of [p, v, a] (T, 3, 3) by tick index.
+        t = np.arange(schedule.start_ticks + 1) * schedule.time_step
+        pva = np.zeros((t.size, 3, 3))
+        pva[:, 0, 2] = self.z_c
+        early = t < self.t_join
+        for rows, fn in ((early, lambda ts: self.initial(ts[:, None])), (~early, gait.reference)):
+            if rows.any():
+                for j, z in enumerate(fn(t[rows])):
+                    pva[rows, j, :2] = np.asarray(z, dtype=float).reshape(-1, 2)
+        self._command_ticks = pva
 
     def initial(self, t: float):
         """Return (p, v, a) (2,) of the initial COM movement (quintic) at t < t_join."""
@@ -82,7 +180,11 @@ class WalkingReference:
             p, v, a = self.initial(t)
         else:
             p, v, a = (np.asarray(z, dtype=float).reshape(2) for z in self.gait.reference(t))
-        return np.r_[p, self.z_c], np.r_[v, 0.0], np.r_[a, 0.0]
+        return (
+            np.array([p[0], p[1], self.z_c]),
+            np.array([v[0], v[1], 0.0]),
+            np.array([a[0], a[1], 0.0]),
+        )
 
     def posture_target(self, t: float, plan: np.ndarray):
         """Return the posture controller's COM target (p, v, a) (3,) each at t [s].
@@ -93,14 +195,27 @@ class WalkingReference:
         """
         k = int(plan[PLAN_STEP])
         if k < 0 or t < self.t0:
+            h = self.schedule.time_step
+            n = int(round(t / h))
+            if 0 <= n < self._command_ticks.shape[0] and n * h == t:
+                p, v, a = self._command_ticks[n].copy()
+                return p, v, a
             return self.command(t)
-        else:
-            tau = t - self.schedule.step_start_tick(k) * self.schedule.time_step
-            com0 = plan[PLAN_COM0]
-            p, v, a = pendulum.lipm_state(
-                com0[:2], com0[3:5], plan[PLAN_P_STANCE][:2], self.gait.omega, tau
-            )
-        return np.r_[p, self.z_c], np.r_[v, 0.0], np.r_[a, 0.0]
+        tau = t - self.schedule.step_start_tick(k) * self.schedule.time_step
+        # pendulum.lipm_state in scalar math: the closed form of pddot = omega^2 (p - p_g)
+        # (Eq 37) from the touchdown COM state about the stance foot.
+        omega = self.gait.omega
+        ch, sh = math.cosh(omega * tau), math.sinh(omega * tau)
+        c = plan.tolist()
+        i0, i1, g = PLAN_COM0.start, PLAN_COM0.start + 3, PLAN_P_STANCE.start
+        p, v, a = np.empty(3), np.empty(3), np.empty(3)
+        for i in range(2):
+            p0, v0, p_g = c[i0 + i], c[i1 + i], c[g + i]
+            e0 = p0 - p_g
+            e = e0 * ch + (v0 / omega) * sh
+            p[i], v[i], a[i] = p_g + e, e0 * omega * sh + v0 * ch, omega * omega * e
+        p[2], v[2], a[2] = self.z_c, 0.0, 0.0
+        return p, v, a
 
 
 class FootstepPlanner(LeafSystem):
@@ -130,12 +245,15 @@ class FootstepPlanner(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._update)
         self.DeclareStateOutputPort("plan", self._plan)
         self.num_decisions = 0
+        self._ticks = TickPhases(schedule)
 
     def _update(self, context, discrete_state):
-        n = self.schedule.tick(context.get_time())
-        ph = self.schedule.phase(n + 1)
-        if not ph.step_start:
+        # Every tick: only the last tick before a step start acts (a table lookup otherwise).
+        ticks = self._ticks
+        n = int(round(context.get_time() / ticks.time_step))
+        if not ticks.step_start(n + 1):
             return
+        ph = self.schedule.phase(n + 1)
         h = self.schedule.time_step
         x, v = self.rs.split(self.state_port.Eval(context))
         kin = self.robot.kinematics(x)
@@ -241,7 +359,7 @@ class PostureController(LeafSystem):
         sup_L = ph.support in (DOUBLE, LEFT)
         f_A = self.qp.solve(u_star, p_R - p_c, p_L - p_c, sup_R, sup_L, R_R, R_L)
         discrete_state.get_mutable_vector(0).SetFromVector(f_A)
-        discrete_state.get_mutable_vector(1).SetFromVector(np.r_[p_ref, v_ref, a_ref])
+        discrete_state.get_mutable_vector(1).SetFromVector(np.concatenate([p_ref, v_ref, a_ref]))
 
 
 class LegController(LeafSystem):
@@ -291,70 +409,66 @@ class LegController(LeafSystem):
         )  # fmt: skip
         self.num_saturated = 0
         self.max_ik_error = 0.0
+        self._ticks = TickPhases(schedule)
+        self._nx, self._nv = robot.num_positions, robot.num_velocities
+        self._qdd = np.empty(self.N)
+        self._eye = np.eye(3)
 
     def _update(self, context, discrete_state):
         """Swing-foot reference (Eqs 43-44) -> Newton IK -> joint references."""
-        n = self.schedule.tick(context.get_time())
+        t = context.get_time()
+        n = self.schedule.tick(t)
         ph = self.schedule.phase(n + 1)
         ref = discrete_state.get_mutable_vector(0)
+        N = self.N
         if ph.swing_phase < 0:
             old = ref.get_value()
-            if np.any(old[self.N : 3 * self.N] != 0.0):
-                ref.SetFromVector(np.r_[old[: self.N], np.zeros(2 * self.N), 0.0])
+            if np.any(old[N : 3 * N] != 0.0):
+                new = np.zeros(3 * N + 1)
+                new[:N] = old[:N]
+                ref.SetFromVector(new)
             return
         x, v = self.rs.split(self.state_port.Eval(context))
         plan = self.plan_port.Eval(context)
         swing = self.legs[other(int(plan[PLAN_STANCE]))]
         m = ph.swing_phase
-        p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
-        p_ref = pendulum.swing_position(p0, p1, self.swing_height, m)
-        v_ref = pendulum.swing_velocity(p0, p1, self.swing_height, m, self.schedule.swing_duration)
+        p_ref, v_ref = swing_reference(
+            plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
+            self.schedule.swing_duration,
+        )  # fmt: skip
         old = ref.get_value()
-        theta_ref = old[: self.N].copy()
+        joints = swing.joints
         # Warm start: the previous reference extrapolated to now (Newton then needs ~1 step).
-        dt = context.get_time() - old[3 * self.N]
-        guess = theta_ref + old[self.N : 2 * self.N] * dt
-        x_guess = x.copy()
-        x_guess[12 + swing.joints] = guess[swing.joints]
-        x_ik, _, err = solve_leg_ik(
-            self.robot, x_guess, swing, np.eye(3), p_ref, tol=1e-7, max_iter=8
+        dt = t - old[3 * N]
+        guess = old[joints] + old[N + joints] * dt
+        V_ref = np.zeros(6)
+        V_ref[3:] = v_ref
+        theta, thetadot, _, err = solve_leg_ik_velocity(
+            self.robot, x, v, swing, guess, self._eye, p_ref, V_ref, tol=1e-7, max_iter=8
         )
         self.max_ik_error = max(self.max_ik_error, err)
-        theta_ref[swing.joints] = x_ik[12 + swing.joints]
-        kin = self.robot.kinematics(x_ik)
-        J = foot_jacobian(self.robot, kin, swing.foot)
-        V_ref = np.r_[0.0, 0.0, 0.0, v_ref]
-        thetadot_ref = np.zeros(self.N)
-        thetadot_ref[swing.joints] = np.linalg.solve(J[:, swing.cols], V_ref - J[:, :6] @ v[:6])
+        new = np.zeros(3 * N + 1)  # [theta_ref, thetadot_ref, thetaddot_ref, t_ref]
+        new[:N] = old[:N]
+        new[joints] = theta
+        new[N + joints] = thetadot
         # Feedforward acceleration: backward difference of the velocity reference (zero on
         # the first swing tick).
-        period = self.schedule.time_step * self.control_ticks
-        thetaddot_ref = np.zeros(self.N)
         if m > 0.0:
-            thetaddot_ref[swing.joints] = (
-                thetadot_ref[swing.joints] - old[self.N : 2 * self.N][swing.joints]
-            ) / period
-        ref.SetFromVector(np.r_[theta_ref, thetadot_ref, thetaddot_ref, context.get_time()])
+            period = self.schedule.time_step * self.control_ticks
+            new[2 * N + joints] = (thetadot - old[N + joints]) / period
+        new[3 * N] = t
+        ref.SetFromVector(new)
 
     def _calc_torque(self, context, output):
-        n = self.schedule.tick(context.get_time())
-        ph = self.schedule.phase(n)
-        x, v = self.rs.split(self.state_port.Eval(context))
+        t = context.get_time()
+        support = self._ticks.support(int(round(t / self._ticks.time_step)))
+        s = self.state_port.Eval(context)
+        x, v = s[: self._nx], s[self._nx : self._nx + self._nv]
         W = self.wrench_port.Eval(context)
         ref = context.get_discrete_state(0).get_value()
-        theta, thetadot = x[12:], v[6:]
-        N = self.N
-        dt = context.get_time() - ref[3 * N]
-        acc = ref[2 * N : 3 * N]
-        vel = ref[N : 2 * N] + acc * dt
-        pos = ref[:N] + (ref[N : 2 * N] + 0.5 * acc * dt) * dt
-        qdd = acc + self.kp * (pos - theta) + self.kd * (vel - thetadot)
-        if ph.support == DOUBLE:
-            support = {RIGHT: W[:6], LEFT: W[6:]}
-        else:
-            support = {ph.support: W[:6] if ph.support == RIGHT else W[6:]}
-        tau, _ = self.wbc.torque(x, v, support, qdd)
-        clipped = np.clip(tau, -self.effort, self.effort)
-        if np.any(clipped != tau):
+        qdd = self._qdd
+        _servo_acceleration(ref, x[12:], v[6:], t, self.kp, self.kd, qdd)
+        tau = self.wbc.torque_phase(x, v, support, W, qdd)
+        if _clip_effort(tau, self.effort):
             self.num_saturated += 1
-        output.SetFromVector(clipped)
+        output.SetFromVector(tau)

@@ -1,0 +1,208 @@
+"""The controller systems' fast paths against the schedule, pendulum and legs references."""
+
+import numpy as np
+import pytest
+
+from biped_drake import pendulum
+from biped_drake.config import WalkConfig
+from biped_drake.diagram import make_setup
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule
+from biped_drake.legs import foot_jacobian
+from biped_drake.systems import (
+    PLAN_COM0,
+    PLAN_P_LAND,
+    PLAN_P_STANCE,
+    PLAN_P_SWING0,
+    PLAN_SIZE,
+    PLAN_STANCE,
+    PLAN_STEP,
+    FootstepPlanner,
+    LegController,
+    TickPhases,
+    WalkingReference,
+    swing_reference,
+)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return make_setup(WalkConfig())
+
+
+@pytest.mark.parametrize(
+    "schedule",
+    [
+        GaitSchedule.from_seconds(2**-10, 1.0, 0.5, 0.05, "right"),
+        GaitSchedule.from_seconds(2**-8, 0.0, 0.3, 0.0, "left"),
+    ],
+)
+def test_tick_phases_match_schedule(schedule):
+    """TickPhases' support code and step starts equal GaitSchedule.phase at every tick."""
+    ticks = TickPhases(schedule)
+    for n in range(schedule.start_ticks + 5 * 2 * schedule.step_ticks + 7):
+        ph = schedule.phase(n)
+        assert ticks.support(n) == ph.support and ticks.step_start(n) == ph.step_start
+        assert ticks.tick(n * schedule.time_step) == schedule.tick(n * schedule.time_step)
+
+
+def test_swing_reference_matches_pendulum():
+    """swing_reference equals pendulum.swing_position / swing_velocity (1e-14: a few ulps,
+    scalar libm against numpy)."""
+    rng = np.random.default_rng(0)
+    for m in np.linspace(0.0, 1.0, 41):
+        p0, p1 = rng.normal(size=3), rng.normal(size=3)
+        p, v = swing_reference(p0, p1, 0.04, m, 0.45)
+        assert np.allclose(p, pendulum.swing_position(p0, p1, 0.04, m), rtol=0, atol=1e-14)
+        assert np.allclose(v, pendulum.swing_velocity(p0, p1, 0.04, m, 0.45), rtol=0, atol=1e-14)
+
+
+def test_posture_target_matches_lipm_state(setup):
+    """While walking, the posture target is pendulum.lipm_state about the stance foot from
+    the touchdown COM state (1e-13: rounding); before walking it is the command."""
+    ref = WalkingReference(setup.gait, setup.schedule, setup.reference.p0.tolist() + [0.0], 0.3)
+    rng = np.random.default_rng(1)
+    s = setup.schedule
+    for k in range(4):
+        plan = rng.normal(size=PLAN_SIZE) * 0.1
+        plan[PLAN_STEP] = k
+        t = (s.step_start_tick(k) + rng.integers(0, s.step_ticks)) * s.time_step
+        p, v, a = ref.posture_target(t, plan)
+        com0 = plan[PLAN_COM0]
+        tau = t - s.step_start_tick(k) * s.time_step
+        expect = pendulum.lipm_state(
+            com0[:2], com0[3:5], plan[PLAN_P_STANCE][:2], setup.gait.omega, tau
+        )
+        for got, want, z in zip((p, v, a), expect, (0.3, 0.0, 0.0), strict=True):
+            assert np.allclose(got, np.r_[want, z], rtol=1e-13, atol=1e-13)
+    # Before walking (ticks: the precomputed table; off the tick grid or after t0 with the
+    # plan of step -1: command itself). 1e-14: vectorized against scalar numpy evaluation.
+    plan[PLAN_STEP] = -1
+    times = [n * s.time_step for n in range(s.start_ticks + 2)] + [0.1001, 0.8001, 2.0]
+    for t in times:
+        for got, want in zip(ref.posture_target(t, plan), ref.command(t), strict=True):
+            assert np.allclose(got, want, rtol=0, atol=1e-14)
+
+
+def make_leg_controller(setup):
+    robot = setup.robot
+    lc = LegController(robot, setup.legs, setup.schedule, setup.x0[12:].copy(), 0.04,
+                       control_ticks=4)  # fmt: skip
+    return lc, lc.CreateDefaultContext()
+
+
+def walking_plan(setup, stance):
+    kin = setup.robot.kinematics(setup.x0)
+    feet = {side: setup.robot.foot_pose(kin, leg.foot)[1] for side, leg in setup.legs.items()}
+    swing = LEFT if stance == RIGHT else RIGHT
+    plan = setup.initial_plan.copy()
+    plan[PLAN_STEP], plan[PLAN_STANCE] = (
+        (0 if stance == setup.schedule.first_support else 1),
+        stance,
+    )
+    plan[PLAN_P_STANCE] = feet[stance]
+    plan[PLAN_P_SWING0] = feet[swing]
+    plan[PLAN_P_LAND] = feet[swing] + [0.06, 0.01, 0.0]
+    return plan
+
+
+def test_leg_torque_output_matches_force_control(setup):
+    """The torque output is WholeBodyForceControl.torque with the schedule's support and the
+    held references' PD, clipped to the effort limits (1e-12 relative: rounding)."""
+    robot, s = setup.robot, setup.schedule
+    lc, ctx = make_leg_controller(setup)
+    rng = np.random.default_rng(2)
+    N = robot.num_joints
+    for n in (10, s.start_ticks + 3, s.start_ticks + 100, s.start_ticks + s.step_ticks + 100):
+        x = setup.x0.copy()
+        x[12:] += rng.normal(size=N) * 0.02
+        v = rng.normal(size=robot.num_velocities) * 0.1
+        W = rng.normal(size=12) * np.tile([5, 5, 140, 1, 1, 0.5], 2)
+        ref = np.r_[x[12:] + rng.normal(size=N) * 0.01, rng.normal(size=2 * N), 0.0]
+        t = n * s.time_step
+        ref[-1] = t - 2 * s.time_step
+        lc.GetInputPort("state").FixValue(ctx, np.r_[x, v])
+        lc.GetInputPort("plan").FixValue(ctx, walking_plan(setup, s.phase(n).stance))
+        lc.GetInputPort("foot_wrench_ref").FixValue(ctx, W)
+        ctx.SetDiscreteState(0, ref)
+        ctx.SetTime(t)
+        tau = lc.GetOutputPort("joint_torque").Eval(ctx)
+        # The reference: second-order hold of the references, PD, torque, clip.
+        dt = t - ref[3 * N]
+        acc = ref[2 * N : 3 * N]
+        qdd = (
+            acc
+            + lc.kp * (ref[:N] + (ref[N : 2 * N] + 0.5 * acc * dt) * dt - x[12:])
+            + lc.kd * (ref[N : 2 * N] + acc * dt - v[6:])
+        )
+        sup = s.phase(n).support
+        support = (
+            {RIGHT: W[:6], LEFT: W[6:]}
+            if sup == DOUBLE
+            else {sup: W[:6] if sup == RIGHT else W[6:]}
+        )
+        want = np.clip(lc.wbc.torque(x, v, support, qdd)[0], -lc.effort, lc.effort)
+        assert np.allclose(tau, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def test_leg_update_tracks_the_swing_reference(setup):
+    """The swing update's joint references put the sole at the swing position (1e-7: the IK
+    tolerance), their rates give it the swing velocity with the measured base velocity
+    (1e-9), the accelerations are the backward difference and the other joints are held."""
+    robot, s = setup.robot, setup.schedule
+    lc, ctx = make_leg_controller(setup)
+    rng = np.random.default_rng(3)
+    N = robot.num_joints
+    n = s.start_ticks + s.ds_ticks + 120  # tick n + 1 is in the swing of step 0
+    ph = s.phase(n + 1)
+    assert ph.swing_phase > 0
+    plan = walking_plan(setup, ph.stance)
+    swing = setup.legs[LEFT if ph.stance == RIGHT else RIGHT]
+    x = setup.x0.copy()
+    v = rng.normal(size=robot.num_velocities) * 0.1
+    t = n * s.time_step
+    old = np.r_[setup.x0[12:], rng.normal(size=2 * N) * 0.1, t - 4 * s.time_step]
+    lc.GetInputPort("state").FixValue(ctx, np.r_[x, v])
+    lc.GetInputPort("plan").FixValue(ctx, plan)
+    lc.GetInputPort("foot_wrench_ref").FixValue(ctx, np.zeros(12))
+    ctx.SetDiscreteState(0, old)
+    ctx.SetTime(t)
+    state = ctx.get_mutable_discrete_state()
+    lc._update(ctx, state)
+    new = state.get_vector(0).get_value().copy()
+    p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
+    p_ref = pendulum.swing_position(p0, p1, 0.04, ph.swing_phase)
+    v_ref = pendulum.swing_velocity(p0, p1, 0.04, ph.swing_phase, s.swing_duration)
+    x_ik = x.copy()
+    x_ik[12:] = new[:N]
+    kin = robot.kinematics(x_ik)
+    R, p = robot.foot_pose(kin, swing.foot)
+    assert np.abs(p - p_ref).max() < 1e-7 and np.abs(R - np.eye(3)).max() < 1e-7
+    v_ik = v.copy()
+    v_ik[6:] = new[N : 2 * N]
+    assert np.allclose(
+        foot_jacobian(robot, kin, swing.foot) @ v_ik, np.r_[0, 0, 0, v_ref], atol=1e-9
+    )
+    others = np.setdiff1d(np.arange(N), swing.joints)
+    assert np.array_equal(new[others], old[others])
+    assert not new[N + others].any() and not new[2 * N + others].any()
+    period = 4 * s.time_step
+    want = (new[N + swing.joints] - old[N + swing.joints]) / period
+    assert np.array_equal(new[2 * N + swing.joints], want) and new[3 * N] == t
+
+
+def test_planner_acts_only_before_step_starts(setup):
+    """The planner's per-tick update changes the plan only on the tick before a step start."""
+    s = setup.schedule
+    fp = FootstepPlanner(setup.robot, setup.legs, s, setup.planner, setup.initial_plan)
+    ctx = fp.CreateDefaultContext()
+    fp.GetInputPort("state").FixValue(ctx, np.r_[setup.x0, np.zeros(setup.robot.num_velocities)])
+    state = ctx.get_mutable_discrete_state()
+    acted = []
+    for n in range(s.start_ticks - 3, s.start_ticks + 2 * s.step_ticks + 3):
+        ctx.SetTime(n * s.time_step)
+        before = state.get_vector(0).get_value().copy()
+        fp._update(ctx, state)
+        if not np.array_equal(state.get_vector(0).get_value(), before):
+            acted.append(n)
+    starts = [s.step_start_tick(k) - 1 for k in range(3)]
+    assert acted == starts and fp.num_decisions == 3
