@@ -767,9 +767,7 @@ class WholeBodyForceControl:
         if W.ndim != 1 or W.shape[0] < (sup.w_off.max(initial=-6) + 6):
             raise ValueError(f"the wrench references must be 6 per support foot, got {W.shape}")
         robot = self.robot
-        kin = robot.kinematics(x)
-        H = robot.mass_matrix(x, kin)
-        b = robot.bias(x, v, kin, self.gravity)
+        kin, H, b = robot.dynamics_terms(x, v, self.gravity)  # memoized; shared with the plant
         uE = self._uE
         vdot = np.empty(self.nv)
         tau = np.empty(self.N)

@@ -16,6 +16,7 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.solvers import ClarabelSolver, MathematicalProgramResult
 
+from biped_drake import posture
 from biped_drake.posture import (
     FOOT_HALF_LENGTH,
     FOOT_HALF_WIDTH,
@@ -205,9 +206,16 @@ def random_feasible_points(rng, n, support_R, support_L, R_WR=I3, R_WL=I3):
     return pts
 
 
+@pytest.fixture(params=[True, False], ids=["active_set", "clarabel"])
+def qp(request):
+    """The QP with its exact active-set layer, and without it (every solve by the program)."""
+    return FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS, active_set=request.param)
+
+
 @pytest.fixture
-def qp():
-    return FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS)
+def clarabel_qp():
+    """The QP solved by its MathematicalProgram and Clarabel only (the solver's failure path)."""
+    return FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS, active_set=False)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -774,8 +782,9 @@ class _FailingSolver:
         return MathematicalProgramResult()
 
 
-def test_qp_failure_falls_back_and_reports(qp, monkeypatch, caplog):
+def test_qp_failure_falls_back_and_reports(clarabel_qp, monkeypatch, caplog):
     """A failed solve returns the feasible closed-form fallback, counts it and warns."""
+    qp = clarabel_qp
     monkeypatch.setattr(qp, "_solver", _FailingSolver())
     u = np.array([50.0, 0.0, WEIGHT, 0.0, 0.0, 0.0])
     r_R, r_L = np.array([0.05, -0.1, -0.6]), np.array([-0.05, 0.1, -0.6])
@@ -790,8 +799,9 @@ def test_qp_failure_falls_back_and_reports(qp, monkeypatch, caplog):
     np.testing.assert_allclose(qp.last_info.wrench, paper_K(r_R, r_L) @ f, atol=1e-12)
 
 
-def test_qp_real_solver_failure_is_reported(qp, caplog):
+def test_qp_real_solver_failure_is_reported(clarabel_qp, caplog):
     """Clarabel stopped at one iteration (iteration limit) triggers the fallback and warning."""
+    qp = clarabel_qp
     qp._options.SetOption(ClarabelSolver.id(), "max_iter", 1)  # private: inject a failure
     u = INFEASIBLE["friction_double"][0]
     with caplog.at_level(logging.WARNING, logger="biped_drake.posture"):
@@ -830,3 +840,259 @@ def test_fallback_lever_rule_balances_roll_moment():
     f = qp.fallback_distribution(np.r_[0, 0, WEIGHT, 0, 0, 0], r_R, r_L, True, True)
     assert f[2] == pytest.approx(0.75 * WEIGHT, rel=1e-12)  # lever rule: 0.15 / 0.2
     np.testing.assert_allclose(paper_K(r_R, r_L) @ f, [0, 0, WEIGHT, 0, 0, 0], atol=1e-12)
+
+
+# ----------------------------------------------------------------------------------------------
+# (i) the exact active-set layer before the solver
+# ----------------------------------------------------------------------------------------------
+
+TOL_EXACT = 1e-8  # [N, N m] two exact answers (active set vs NNLS dual): round-off on ~300 N
+# amplified by cond(Q) ~ 1e4 (the eps-curvature direction); measured <= 1.2e-10.
+
+
+def random_problem(rng, support):
+    """Seeded walking-like data: foot centers about the COM, yawed feet, a demand u_E* (half
+    of them the wrench of a random point inside the limits, so feasible).
+    """
+    com = np.array([rng.normal(0, 0.05), rng.normal(0, 0.03), 0.6])
+    r_R = np.array([rng.uniform(-0.15, 0.15), -0.1, 0.0]) - com
+    r_L = np.array([rng.uniform(-0.15, 0.15), 0.1, 0.0]) - com
+    R_WR, R_WL = Rz(rng.normal(0, 0.3)), Rz(rng.normal(0, 0.3))
+    if rng.random() < 0.5:  # feasible: the wrench of a random point inside the limits
+        f_true = random_feasible_points(rng, 1, *support, R_WR, R_WL)[0]
+        return paper_K(r_R, r_L) @ f_true, r_R, r_L, R_WR, R_WL, True
+    # mostly infeasible: large horizontal forces and moments
+    u = np.r_[rng.normal(0, 0.4 * WEIGHT, 2), WEIGHT + rng.normal(0, 30), rng.normal(0, 10, 3)]
+    return u, r_R, r_L, R_WR, R_WL, False
+
+
+@pytest.mark.parametrize("support", [(True, True), (True, False), (False, True)])
+def test_active_set_layer_equals_clarabel_and_exact_optimum(support):
+    """Per support phase, seeded feasible and infeasible demands: the layer certifies every
+    one, equals the exact (NNLS dual) optimum and Clarabel's answer, and holds every limit.
+    """
+    fast = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS)
+    slow = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS, active_set=False)
+    rng = np.random.default_rng(20 + 2 * support[0] + support[1])
+    num_feasible = compared = 0
+    for _ in range(150):
+        u, r_R, r_L, R_WR, R_WL, feasible = random_problem(rng, support)
+        f = fast.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        info = fast.last_info
+        assert info.status == "active_set" and info.success and not info.used_fallback
+        f_ref, _ = exact_qp(u, r_R, r_L, *support, R_WR, R_WL)
+        np.testing.assert_allclose(f, f_ref, atol=TOL_EXACT)
+        # 1e-9 [N]: the certificate's 1e-12 relative feasibility on forces ~1e3 N
+        assert max_violation(f, *support, R_WR, R_WL) <= 1e-9
+        if feasible and not all(support):  # K_stance invertible: realized exactly
+            num_feasible += 1  # (in double support eps J_sub trades against J_main)
+            np.testing.assert_allclose(paper_K(r_R, r_L) @ f, u, atol=1e-9)  # round-off
+        f_slow = slow.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        if slow.last_info.used_fallback:  # Clarabel failed (InsufficientProgress): no answer
+            continue
+        compared += 1
+        np.testing.assert_allclose(f, f_slow, atol=TOL_F)  # Clarabel's accuracy (class notes)
+        J, J_slow = info.cost, slow.last_info.cost
+        assert abs(J - J_slow) <= 1e-9 * max(1.0, J_slow)  # Clarabel's relative gap 1e-11
+        assert J <= J_slow + 1e-12 * max(1.0, J_slow)  # exact: never worse than the solver
+    assert num_feasible > 50 or all(support)
+    assert compared >= 140  # Clarabel fails on a few near-boundary feasible demands
+    stats = fast.solver_stats()
+    assert stats["clarabel"] == 0 and stats["guess"] + stats["active_set"] == 150
+
+
+@pytest.mark.parametrize("variant", ["f_z_max", "tilted", "paper_sub"])
+def test_active_set_layer_equals_clarabel_on_other_limits(variant):
+    """With a finite f_z_max (b != 0), tilted feet, or Eq 27 kept in single support, the
+    layer's answers hold every limit and equal Clarabel's (same cost to 1e-9 relative).
+    """
+    kw = dict(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS)
+    if variant == "f_z_max":
+        kw["f_z_max"] = 0.6 * WEIGHT  # binds in single support and in uneven double support
+    if variant == "paper_sub":
+        kw.update(eps=0.05, sub_index_in_single_support=True)
+    fast, slow = FootWrenchQP(**kw), FootWrenchQP(**kw, active_set=False)
+    rng = np.random.default_rng(30)
+    compared = 0
+    for k in range(150):
+        support = [(True, True), (True, False), (False, True)][k % 3]
+        u, r_R, r_L, R_WR, R_WL, _ = random_problem(rng, support)
+        if variant == "tilted":
+            R_WR = RotationMatrix(AngleAxis(rng.uniform(0, 0.4), [1.0, 0.0, 0.0])).matrix() @ R_WR
+            R_WL = RotationMatrix(AngleAxis(rng.uniform(0, 0.4), [0.0, 1.0, 0.0])).matrix() @ R_WL
+        f = fast.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        A, b = paper_limits(*support, R_WR, R_WL)
+        b[[4, 16]] = np.minimum(b[[4, 16]], kw.get("f_z_max", np.inf))
+        assert np.max(A @ f - b) <= 1e-9  # [N]: 1e-12 relative on ~1e3 N
+        assert fast.last_info.status == "active_set"
+        f_slow = slow.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        if slow.last_info.used_fallback:  # Clarabel can fail (InsufficientProgress): no reference
+            continue
+        compared += 1
+        J, J_slow = fast.last_info.cost, slow.last_info.cost
+        assert abs(J - J_slow) <= 1e-9 * max(1.0, J_slow)
+        assert J <= J_slow + 1e-12 * max(1.0, J_slow)
+        np.testing.assert_allclose(f, f_slow, atol=TOL_F)
+    assert compared >= 145 and fast.solver_stats()["clarabel"] == 0
+
+
+def _double_support_data(u):
+    """Q, c, A, b of Eqs 35-36 in double support (the paper's matrices typed out above)."""
+    K = paper_K(R_RIGHT, R_LEFT)
+    C2 = np.block([[np.eye(6), -np.eye(6)], [-np.eye(6), np.eye(6)]])
+    A, b = paper_limits(True, True)
+    return K.T @ K + EPS * C2, K.T @ u, A, b
+
+
+def _kkt_numpy(Q, c, A, b, rows):
+    """x, lam of the KKT system with the given rows as equalities (dense numpy solve)."""
+    n, W = Q.shape[0], np.flatnonzero(rows)
+    M = np.block([[Q, A[W].T], [A[W], np.zeros((W.size, W.size))]])
+    sol = np.linalg.solve(M, np.r_[c, b[W]])
+    lam = np.zeros(A.shape[0])
+    lam[W] = sol[n:]
+    return sol[:n], lam
+
+
+def test_active_set_wrong_guess_is_rejected():
+    """A wrong active-set guess fails the certificate (a row missing, an extra row) and the
+    method recovers the optimum; the right guess is accepted as it stands.
+    """
+    u = INFEASIBLE["friction_double"][0]  # friction and ZMP limits bind
+    Q, c, A, b = _double_support_data(u)
+    f_ref, _ = exact_qp(u, R_RIGHT, R_LEFT, True, True)
+    x, lam = np.empty(12), np.empty(24)
+    guess = np.zeros(24, dtype=bool)
+    assert posture._active_set_qp(Q, c, A, b, guess, x, lam) == posture._ACTIVE_SET
+    np.testing.assert_allclose(x, f_ref, atol=TOL_EXACT)
+    right = guess.copy()
+    assert 1 <= right.sum() <= 12
+    assert posture._certify(Q, c, A, b, *_kkt_numpy(Q, c, A, b, right), 1e-12)
+    assert posture._active_set_qp(Q, c, A, b, guess, x, lam) == posture._GUESS  # accepted
+    np.testing.assert_allclose(x, f_ref, atol=TOL_EXACT)
+    slack = b - A @ f_ref
+    missing = right.copy()
+    missing[np.flatnonzero(right)[0]] = False
+    extra = right.copy()
+    extra[np.flatnonzero(np.isfinite(slack) & (slack > 1.0))[0]] = True  # clearly inactive
+    for wrong in (missing, extra, np.zeros(24, dtype=bool)):
+        assert not posture._certify(Q, c, A, b, *_kkt_numpy(Q, c, A, b, wrong), 1e-12)
+        guess = wrong.copy()
+        assert posture._active_set_qp(Q, c, A, b, guess, x, lam) == posture._ACTIVE_SET
+        np.testing.assert_allclose(x, f_ref, atol=TOL_EXACT)
+        np.testing.assert_array_equal(guess, right)
+
+
+def test_certificate_rejects_perturbed_optimum():
+    """The certificate rejects the optimum moved off its face (primal), with a flipped
+    multiplier (dual), or with a stationarity error of 1e-9 relative.
+    """
+    u = INFEASIBLE["zmp_double"][0]
+    Q, c, A, b = _double_support_data(u)
+    guess, x, lam = np.zeros(24, dtype=bool), np.empty(12), np.empty(24)
+    posture._active_set_qp(Q, c, A, b, guess, x, lam)
+    assert posture._certify(Q, c, A, b, x, lam, 1e-12)
+    i = int(np.argmax(lam))
+    assert lam[i] > 1.0
+    x_out = x + 1e-6 * A[i] / np.linalg.norm(A[i])  # 1 um / 1e-6 N beyond the binding row
+    assert not posture._certify(Q, c, A, b, x_out, lam, 1e-12)
+    lam_neg = lam.copy()
+    lam_neg[i] = -lam[i]
+    assert not posture._certify(Q, c, A, b, x, lam_neg, 1e-12)
+    c_off = c + 1e-9 * np.abs(c).max() * np.eye(12)[0]
+    assert not posture._certify(Q, c_off, A, b, x, lam, 1e-12)
+
+
+def test_solver_stats_count_each_path():
+    """solver_stats counts no-support, guess, active-set and Clarabel answers; a singular Q
+    (eps = 0 in double support) is left to Clarabel, whose answer holds every limit.
+    """
+    qp = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS)
+    u_bad = INFEASIBLE["friction_double"][0]
+    qp.solve(u_bad, R_RIGHT, R_LEFT, False, False)
+    u_inside = paper_K(R_RIGHT, R_LEFT) @ np.r_[0.0, 0.0, WEIGHT, np.zeros(9)]
+    qp.solve(u_inside, R_RIGHT, R_LEFT, True, False)  # no limit binds: the empty guess holds
+    qp.solve(u_bad, R_RIGHT, R_LEFT, True, True)  # rows bind: the active-set method
+    qp.solve(u_bad, R_RIGHT, R_LEFT, True, True)  # same problem: the previous set certifies
+    assert qp.solver_stats() == {"no_support": 1, "guess": 2, "active_set": 1, "clarabel": 0}
+    assert qp.num_solves == 4
+    singular = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, eps=0.0)
+    f = singular.solve(u_bad, R_RIGHT, R_LEFT, True, True)
+    assert singular.solver_stats()["clarabel"] == 1 and singular.last_info.status == "Solved"
+    assert max_violation(f, True, True) <= TOL_FEAS
+
+
+def test_active_set_layer_failure_path_uses_program_and_fallback(monkeypatch, caplog):
+    """When the layer does not certify (singular Q) and the solver fails, the fallback holds."""
+    qp = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, eps=0.0)
+    monkeypatch.setattr(qp, "_solver", _FailingSolver())
+    u = np.array([50.0, 0.0, WEIGHT, 0.0, 0.0, 0.0])
+    with caplog.at_level(logging.WARNING, logger="biped_drake.posture"):
+        f = qp.solve(u, R_RIGHT, R_LEFT, True, True)
+    assert qp.num_failures == 1 and qp.last_info.used_fallback and "solver failed" in caplog.text
+    np.testing.assert_array_equal(f, qp.fallback_distribution(u, R_RIGHT, R_LEFT, True, True))
+
+
+def test_qp_program_is_updated_when_solved():
+    """After a Clarabel solve the program's cost at df = f - f0 is J(f) and its limits hold."""
+    qp = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS, active_set=False)
+    rng = np.random.default_rng(40)
+    for k in range(10):
+        support = [(True, True), (True, False), (False, True)][k % 3]
+        u, r_R, r_L, R_WR, R_WL, _ = random_problem(rng, support)
+        f = qp.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        df = f - qp._f0
+        cost = qp.program.quadratic_costs()[0].evaluator().Eval(df)[0]
+        C2 = None if all(support) else np.zeros((12, 12))
+        J = paper_cost(f, u, r_R, r_L, C2=C2)  # the program's objective is J itself (notes)
+        assert cost == pytest.approx(J, rel=1e-9, abs=1e-9)  # round-off of J ~ 1e3 (N^2)
+        limits = qp.program.linear_constraints()[0].evaluator()
+        assert np.max(limits.Eval(df) - limits.upper_bound()) <= TOL_FEAS
+
+
+def test_posture_feedback_fast_and_checked_paths_agree():
+    """Arrays (compiled path) and lists (checked path) give identical u_E*; large attitude
+    errors (up to pi) give the moment inertia * kp * log(R_ref R^T) (1e-12 relative).
+    """
+    rng = np.random.default_rng(41)
+    gains = PostureGains(*rng.uniform(1.0, 30.0, (4, 3)))
+    inertia = np.array([0.9, 1.1, 0.4])
+    for angle in (0.1, 1.5, 2.5, 3.1, math.pi - 1e-7):
+        axis = rng.normal(size=3)
+        R = random_rotation(rng)
+        R_ref = RotationMatrix(AngleAxis(angle, axis / np.linalg.norm(axis))).matrix() @ R
+        p, v, w, p_ref = rng.normal(size=(4, 3))
+        kw = dict(p_WCm_ref=p_ref, R_WB_ref=R_ref, gains=gains, mass=MASS, inertia=inertia)
+        u = posture_feedback(p, v, R, w, **kw)
+        kw_lists = dict(kw, p_WCm_ref=list(p_ref), R_WB_ref=R_ref.tolist(), inertia=list(inertia))
+        u_lists = posture_feedback(list(p), list(v), R.tolist(), list(w), **kw_lists)
+        np.testing.assert_array_equal(u, u_lists)
+        moment = inertia * (gains.kp_rot * rotation_log(R_ref @ R.T) - gains.kd_rot * w)
+        np.testing.assert_allclose(u[3:], moment, rtol=1e-12, atol=1e-12 * np.abs(moment).max())
+        np.testing.assert_allclose(
+            u[:3], MASS * (gains.kp_com * (p_ref - p) - gains.kd_com * v) + [0, 0, WEIGHT],
+            rtol=1e-12,
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "override, name",
+    [
+        (dict(p_WCm=np.array([0.0, np.nan, 0.0])), "p_WCm"),
+        (dict(alpha_WB_ref=np.array([np.inf, 0.0, 0.0])), "alpha_WB_ref"),
+        (dict(R_WB=np.diag([1.0, 1.0, -1.0])), "R_WB"),
+        (dict(R_WB_ref=1.01 * np.eye(3)), "R_WB_ref"),
+        (dict(inertia=np.array([1.0, 0.0, 1.0])), "inertia"),
+        (dict(mass=-1.0), "mass"),
+    ],
+)
+def test_posture_feedback_bad_array_inputs(override, name):
+    """Bad values in float64 arrays (the compiled path) raise ValueError naming the argument."""
+    args = dict(
+        p_WCm=np.zeros(3), v_WCm=np.zeros(3), R_WB=np.eye(3), w_WB=np.zeros(3),
+        p_WCm_ref=np.zeros(3), R_WB_ref=np.eye(3), mass=MASS, inertia=np.ones(3),
+        gains=PostureGains.from_natural_frequency(1.0, 1.0),
+    )  # fmt: skip
+    args.update(override)
+    with pytest.raises(ValueError, match=name):
+        posture_feedback(**args)
