@@ -52,7 +52,6 @@ from pydrake.systems.framework import BasicVector, DiscreteStateIndex, LeafSyste
 
 from biped_drake import contact
 from biped_drake._jit import kernel
-from biped_drake.dynamics import cross
 from biped_drake.terrain import Flat, Terrain
 
 __all__ = ["ImpulsePlant"]
@@ -128,6 +127,27 @@ def _flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, acti
             active[n] = j
             n += 1
     return n
+
+
+@kernel
+def _foot_wrenches(impulse, p_WC, centers, foot_of_point, inv_h, out):  # pragma: no cover
+    """Write each foot's wrench [f (3) [N], n (3) [N m] about its sole center] (W) into out."""
+    out[:] = 0.0
+    for j in range(impulse.shape[0]):
+        k = foot_of_point[j]
+        if k < 0:
+            continue
+        fx, fy, fz = impulse[j, 0] * inv_h, impulse[j, 1] * inv_h, impulse[j, 2] * inv_h
+        rx = p_WC[j, 0] - centers[k, 0]
+        ry = p_WC[j, 1] - centers[k, 1]
+        rz = p_WC[j, 2] - centers[k, 2]
+        o = 6 * k
+        out[o] += fx
+        out[o + 1] += fy
+        out[o + 2] += fz
+        out[o + 3] += ry * fz - rz * fy
+        out[o + 4] += rz * fx - rx * fz
+        out[o + 5] += rx * fy - ry * fx
 
 
 class ImpulsePlant(LeafSystem):
@@ -216,10 +236,6 @@ class ImpulsePlant(LeafSystem):
         for k, foot in enumerate(feet):
             self._foot_of_point[self._links == foot.link] = k
         self._foot_links = np.array([foot.link for foot in feet], dtype=int)
-        self._foot_of_point_clipped = np.maximum(self._foot_of_point, 0)
-        self._foot_membership = np.zeros((nf, mc))  # 1 where point j belongs to foot k
-        on = self._foot_of_point >= 0
-        self._foot_membership[self._foot_of_point[on], np.nonzero(on)[0]] = 1.0
         self._foot_center_L = np.array([foot.center_L for foot in feet], dtype=float).reshape(nf, 3)
         self._center_weights = self._sole_center_weights()
         self._slop = slop
@@ -396,14 +412,14 @@ class ImpulsePlant(LeafSystem):
     def _calc_wrenches(self, context, output) -> None:
         """foot_wrenches from the stored impulses [N s], points and sole centers (W) / h."""
         info = context.get_discrete_state(self._info_index).get_value()
-        f = info[self._sl_impulse].reshape(-1, 3) * (1.0 / self.time_step)
         p_WC = info[self._sl_points].reshape(-1, 3)
         if self._center_weights is not None:
             centers = self._center_weights @ p_WC
         else:
             centers = info[self._sl_centers].reshape(-1, 3)
-        r = p_WC - centers[self._foot_of_point_clipped]  # lever arms (rows off-foot unused)
-        out = np.empty((self._nf, 6))
-        out[:, :3] = self._foot_membership @ f
-        out[:, 3:] = self._foot_membership @ cross(r, f)
-        output.SetFromVector(out.ravel())
+        out = np.empty(6 * self._nf)
+        _foot_wrenches(
+            info[self._sl_impulse].reshape(-1, 3), p_WC, centers, self._foot_of_point,
+            1.0 / self.time_step, out,
+        )  # fmt: skip
+        output.SetFromVector(out)
