@@ -130,7 +130,8 @@ def report(title: str, r: dict) -> None:
     s = r["solved"]
     print(
         f"  ImpulsePlant contact steps: {s['stick']} stick/separate shortcut, "
-        f"{s['active_set']} active set, {s['clarabel']} Clarabel, in {r['steps']} timed steps"
+        f"{s['active_set']} active set, {s['interior_point']} compiled interior point, "
+        f"{s['clarabel']} Clarabel, in {r['steps']} timed steps"
     )
 
 

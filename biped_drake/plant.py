@@ -157,8 +157,8 @@ class ImpulsePlant(LeafSystem):
     `biped_drake.terrain.Terrain`; friction μ >= 0; restitution λ in [0, 1]; gravity (3,)
     [m/s^2] in W. stabilization (beta in [0, 0.25]) and slop [m] >= 0: the penetration
     correction (`contact.penetration_bias`). stick_shortcut, active_set, max_active_set,
-    max_iterations: see `contact.ImpulseSolver` (the active set's rigid groups are the
-    robot's links).
+    max_iterations, interior_point (opt-in compiled fallback before Clarabel): see
+    `contact.ImpulseSolver` (the active set's rigid groups are the robot's links).
     """
 
     def __init__(
@@ -176,6 +176,7 @@ class ImpulsePlant(LeafSystem):
         active_set: bool = True,
         max_active_set: int = 3,
         max_iterations: int = 100,
+        interior_point: bool = False,
     ):
         super().__init__()
         h = _positive_step(time_step)
@@ -199,6 +200,7 @@ class ImpulsePlant(LeafSystem):
             active_set=active_set,
             max_active_set=max_active_set,
             max_iterations=max_iterations,
+            interior_point=interior_point,
         )
         self.robot = robot
         self.time_step = h
@@ -297,10 +299,16 @@ class ImpulsePlant(LeafSystem):
         """Return how contact steps were solved so far (all contexts of this plant together).
 
         "stick": the exact stick/separate shortcut; "active_set": the exact active-set
-        method; "clarabel": the interior-point solves (`contact.ImpulseSolver`).
+        method; "interior_point": the opt-in compiled interior point; "clarabel": Drake's
+        Clarabel through MathematicalProgram (`contact.ImpulseSolver`).
         """
         s = self._solver
-        return {"stick": s.num_stick, "active_set": s.num_active_set, "clarabel": s.num_clarabel}
+        return {
+            "stick": s.num_stick,
+            "active_set": s.num_active_set,
+            "interior_point": s.num_interior_point,
+            "clarabel": s.num_clarabel,
+        }
 
     def set_state(self, context, x, v) -> None:
         """Set the plant's state [x; v] in its own context (validated; contact info cleared)."""

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
+from biped_drake import contact
 from biped_drake.contact import (
     ImpulseSolver,
     contact_frames,
@@ -373,24 +374,29 @@ def test_point_twist_rows_match_point_jacobians():
     )
 
 
+@pytest.mark.parametrize("interior_point", [False, True])
 @pytest.mark.parametrize("max_active_set", [1, 3])
-def test_active_set_slides_the_box(max_active_set):
+def test_active_set_slides_the_box(max_active_set, interior_point):
     """With its rigid group given, the active set solves the box's slide exactly (guesses >= 2).
 
     The closed form of test_sliding_on_cone_boundary: all 4 corners slide on the cone
     boundary (the stick guess has too little friction in total: the whole box slides).
-    With one guess only (the sticking one) it cannot: Clarabel solves it, identically.
+    With one guess only (the sticking one) it cannot: the compiled interior-point solve
+    certifies the slide when enabled (Clarabel is then not needed), else Clarabel does.
     """
     mu, vt = 0.3, 1.0
     direction = np.array([0.6, 0.8, 0.0])
     v = np.concatenate([vt * direction, np.zeros(3)])
-    solver = ImpulseSolver(mu, 0.0, max_active_set=max_active_set)
+    solver = ImpulseSolver(mu, 0.0, max_active_set=max_active_set, interior_point=interior_point)
     p_W = CORNERS + [0.2, -0.1, 0.3]  # any common offset: the groups' own positions
     res = solver.solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY, None, np.zeros(4, dtype=int), p_W)
-    assert res.method == ("active_set" if max_active_set > 1 else "clarabel")
+    fallback = "interior_point" if interior_point else "clarabel"
+    assert res.method == ("active_set" if max_active_set > 1 else fallback)
+    assert solver.num_clarabel == (1 if res.method == "clarabel" else 0)
     vt_plus = (vt - mu * G * h) / (1 + mu * mu)
     expected = np.concatenate([vt_plus * direction + [0, 0, mu * vt_plus], np.zeros(3)])
-    # the slide guess (not pinned: penalty + refinement) to ~1e-10, Clarabel to its tolerance
+    # the slide guess (not pinned: penalty + refinement) to ~1e-10, the interior point to
+    # its certification tolerance
     np.testing.assert_allclose(
         res.v_plus, expected, atol=(1e-8 if max_active_set > 1 else REL) * vt
     )
@@ -413,3 +419,247 @@ def test_bad_groups(groups, p_W, match):
     """Bad rigid groups or point positions raise ValueError naming the argument."""
     with pytest.raises(ValueError, match=match):
         ImpulseSolver(0.5, 0.0).solve(H_BOX, J_BOX, UP, np.zeros(6), DFB_GRAVITY, None, groups, p_W)
+
+
+# ---------------------------------------------------------------------- compiled kernels
+@pytest.fixture(scope="module")
+def biped():
+    from biped_drake import model_path
+    from biped_drake.robot import RobotModel
+
+    return RobotModel.from_file(model_path("biped20.urdf"))
+
+
+def _sole_problem(robot, rng, m=6):
+    """H of the biped at a random posture and m of its foot points' Jacobians (m,3,nv)."""
+    x = robot.neutral_configuration(theta=rng.normal(size=robot.num_joints) * 0.3)
+    kin = robot.kinematics(x)
+    feet = [foot.link for foot in robot.feet]
+    pick = np.flatnonzero(np.isin(robot.contact_links, feet))[:m]
+    links = robot.contact_links[pick]
+    p = robot.contact_points_W(kin)[pick]
+    return robot.mass_matrix(x, kin), robot.point_jacobians(kin, links, p), links, p
+
+
+@pytest.mark.parametrize("kind", ["tree", "dense"])
+@pytest.mark.parametrize("flat, lam", [(True, 0.0), (False, 0.5)])
+def test_setup_kernel_matches_dense_linear_algebra(biped, kind, flat, lam):
+    """The compiled setup gives Eqs 70-71 (Q_1, q_1, v_free, target) and v_+ of Eq 66.
+
+    Reference: numpy's dense solves on the same data. "tree": the biped's mass matrix,
+    whose zeros left of each row's first nonzero (between limbs, in the reversed order)
+    the Cholesky factor must keep exactly (no fill-in); "dense": a random SPD H.
+    Tolerance 1e-12 relative: rounding of two different factorizations of a matrix with
+    condition number ~1e4.
+    """
+    rng = np.random.default_rng(11)
+    H, J, _, _ = _sole_problem(biped, rng)
+    nv, m = H.shape[0], J.shape[0]
+    if kind == "dense":
+        X = rng.normal(size=(nv, nv))
+        H = X @ X.T / nv + 0.2 * np.eye(nv)
+    n = np.tile([0.0, 0.0, 1.0], (m, 1))
+    if not flat:
+        n = n + rng.normal(size=(m, 3)) * 0.2
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+    v, dfb = rng.normal(size=nv) * 0.3, rng.normal(size=nv) * 0.05
+    bias = rng.uniform(-0.01, 0.05, m)
+    # reference (dense numpy)
+    R = contact_frames(n)
+    rows = np.einsum("mia,mib->mab", R, J).reshape(3 * m, nv)
+    Q_ref = rows @ np.linalg.solve(H, rows.T)
+    v_free_ref = v + np.linalg.solve(H, dfb)
+    target_ref = normal_target(rows[2::3] @ v, lam, bias)
+    q_ref = rows @ v_free_ref
+    q_ref[2::3] -= target_ref
+    # kernel
+    solver = ImpulseSolver(0.5, lam)
+    ws = solver._workspace(m, nv)
+    L, GT, first, v_free, q, Q, target, R_ws, _ = ws
+    R_ws[:] = R
+    ok = contact._setup(H, J, R_ws, flat, v, dfb, bias, lam, 3, L, GT, first, v_free, q, Q, target)
+    assert ok
+    scale = np.abs(Q_ref).max()
+    np.testing.assert_allclose(Q, Q_ref, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_array_equal(Q, Q.T)  # exactly symmetric (a Gram matrix)
+    np.testing.assert_allclose(v_free, v_free_ref, rtol=0, atol=1e-12 * np.abs(v_free_ref).max())
+    np.testing.assert_allclose(target, target_ref, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(q, q_ref, rtol=0, atol=1e-12 * np.abs(q_ref).max())
+    Hr = H[::-1, ::-1]
+    np.testing.assert_allclose(L @ L.T, Hr, rtol=0, atol=1e-13 * np.abs(H).max())
+    # the envelope: no entry of L left of its row's first nonzero in Hr
+    outside = np.arange(nv)[None, :] < np.argmax(Hr != 0.0, axis=1)[:, None]
+    assert np.all(L[outside] == 0.0)
+    assert np.array_equal(first, np.argmax(Hr != 0.0, axis=1))
+    if kind == "tree":  # the zeros between limbs: 148 for limbs of 6, 6, 4, 4 joints
+        assert outside.sum() == 6 * 6 + 2 * (6 + 6) * 4 + 4 * 4
+    f = rng.normal(size=3 * m)
+    v_plus, f_C, f_W = np.empty(nv), np.empty((m, 3)), np.empty((m, 3))
+    contact._finish(L, GT, v_free, f, R_ws, flat, 3, v_plus, f_C, f_W)
+    if flat:
+        f_W = f_C
+    v_ref = v_free_ref + np.linalg.solve(H, rows.T @ f)  # Eq 66
+    np.testing.assert_allclose(v_plus, v_ref, rtol=0, atol=1e-12 * np.abs(v_ref).max())
+    np.testing.assert_array_equal(f_C, f.reshape(m, 3))
+    np.testing.assert_allclose(f_W, np.einsum("mij,mj->mi", R, f_C), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_interior_point_agrees_with_clarabel(seed):
+    """Random two-foot problems: the compiled interior point's certified v_+ is Clarabel's.
+
+    Both solve Eqs 69-71 to the relative KKT tolerance 1e-8; v_+ of such solutions agrees
+    to ~sqrt(1e-8) relative (3e-5 V, as in test_random_problems_kkt_and_dual_reference),
+    with Clarabel's and with the independent velocity-form reference at 1e-12.
+    """
+    rng = np.random.default_rng(100 + seed)
+    H, J, normals, v, dfb, groups, p_W = _random_problem(rng, positions=True)
+    mu, lam = 0.6, 0.4
+    bias = rng.uniform(0.0, 0.05, J.shape[0])
+    fast = ImpulseSolver(mu, lam, interior_point=True).solve(
+        H, J, normals, v, dfb, bias, groups, p_W
+    )
+    slow = ImpulseSolver(mu, lam, stick_shortcut=False, active_set=False).solve(
+        H, J, normals, v, dfb, bias, groups, p_W
+    )
+    assert fast.method == "interior_point" and slow.method == "clarabel"
+    V = np.abs(fast.v_plus).max() + np.abs(v).max()
+    P = np.abs(fast.impulse_W).max() + 1e-3
+    assert_kkt(J, normals, v, fast, mu, lam, H, dfb, V, P, bias)
+    np.testing.assert_allclose(fast.v_plus, slow.v_plus, atol=3e-5 * V)
+    ref = _velocity_dual(H, J, normals, v, dfb, mu, fast.target)
+    np.testing.assert_allclose(fast.v_plus, ref, atol=3e-5 * V)
+
+
+def _box_slide():
+    """The sliding box of test_sliding_on_cone_boundary as kernel data (Q_1, q_1, tol)."""
+    mu, vt = 0.3, 1.0
+    v = np.concatenate([vt * np.array([0.6, 0.8, 0.0]), np.zeros(3)])
+    solver = ImpulseSolver(mu, 0.0)
+    ws = solver._workspace(4, 6)
+    L, GT, first, v_free, q, Q, target, R, _ = ws
+    assert contact._setup(
+        H_BOX, J_BOX, R, True, v, DFB_GRAVITY, np.zeros(4), 0.0, 3, L, GT, first, v_free, q, Q,
+        target,
+    )  # fmt: skip
+    return solver, Q.copy(), q.copy(), 1e-8 * np.abs(q).max()
+
+
+def test_certification_rejects_wrong_impulses():
+    """A sliding solution certifies; the same impulses turned or scaled slightly do not.
+
+    The interior point's certified slide of the box: turning one corner's friction by
+    0.05 rad (still on its cone) breaks "friction opposes the slip" (Eq 80); scaling all
+    impulses by 1 + 1e-4 breaks complementarity (Eq 84); the all-stick guess of the twist
+    form (too little friction in total) is rejected too (status 2), the resting box's
+    accepted (status 1).
+    """
+    solver, Q, q, tol = _box_slide()
+    args = (tol, solver._mu_cone, solver._mu_dual, solver._w_factor)
+    f, iterations, ok = contact._interior_point(Q, q, solver.friction, *args, 50, 2)
+    assert ok and 3 <= iterations < 50
+
+    def certified(f):
+        return contact._stick_certified(f.reshape(4, 3), (Q @ f + q).reshape(4, 3), *args)
+
+    assert certified(f)
+    turned = f.reshape(4, 3).copy()
+    c, s = np.cos(0.05), np.sin(0.05)
+    turned[0, :2] = [c * turned[0, 0] - s * turned[0, 1], s * turned[0, 0] + c * turned[0, 1]]
+    assert not certified(turned.ravel())
+    assert not certified(f * (1.0 + 1e-4))
+    # the twist form's all-stick guess: rejected for the slide, accepted at rest
+    labels = np.zeros(4, dtype=np.int64)
+    for v0, status in ((np.array([0.6, 0.8, 0.0, 0, 0, 0]), 2), (np.zeros(6), 1)):
+        ws = solver._workspace(4, 6)
+        L, GT, first, v_free, q1, Q1, target, R, _ = ws
+        contact._setup(
+            H_BOX, J_BOX, R, True, v0, DFB_GRAVITY, np.zeros(4), 0.0, 3, L, GT, first, v_free,
+            q1, Q1, target,
+        )  # fmt: skip
+        tw = (np.zeros((12, 6)), np.zeros((6, 6)), np.zeros(6), np.zeros((4, 3)), np.zeros((4, 3)))
+        tol1 = 1e-8 * np.abs(q1).max()
+        got = contact._twist(
+            Q1, q1, target, labels, CORNERS, R, True, tol1, *args[1:], *tw
+        )  # fmt: skip
+        assert got == status
+
+
+def test_interior_point_without_certificate_falls_back_to_clarabel(monkeypatch):
+    """An interior-point solve that never certifies (2 iterations) is not used: Clarabel is.
+
+    Its iterates are only tested from the fourth on, so with 2 iterations it reports
+    failure; the step is then Clarabel's, with the closed-form slide of the box.
+    """
+    solver, Q, q, tol = _box_slide()
+    args = (tol, solver._mu_cone, solver._mu_dual, solver._w_factor)
+    f, _, ok = contact._interior_point(Q, q, solver.friction, *args, 2, 2)
+    assert not ok
+    monkeypatch.setattr(contact, "_IPM_ITERATIONS", 2)
+    mu, vt = 0.3, 1.0
+    direction = np.array([0.6, 0.8, 0.0])
+    v = np.concatenate([vt * direction, np.zeros(3)])
+    slow = ImpulseSolver(mu, 0.0, max_active_set=1, interior_point=True)
+    res = slow.solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY, None, np.zeros(4, dtype=int), CORNERS)
+    assert res.method == "clarabel" and slow.num_interior_point == 0
+    vt_plus = (vt - mu * G * h) / (1 + mu * mu)
+    expected = np.concatenate([vt_plus * direction + [0, 0, mu * vt_plus], np.zeros(3)])
+    np.testing.assert_allclose(res.v_plus, expected, atol=REL * vt)
+
+
+def test_interior_point_zero_load_is_zero_impulse():
+    """No load at all (q_1 = 0): the interior point returns the zero impulse at once."""
+    solver = ImpulseSolver(0.5, 0.0)
+    f, iterations, ok = contact._interior_point(
+        np.eye(12), np.zeros(12), 0.5, 0.0, solver._mu_cone, solver._mu_dual, 1.0, 50, 2
+    )
+    assert ok and iterations == 0
+    np.testing.assert_array_equal(f, 0.0)
+
+
+def test_hot_path_rejects_indefinite_mass_matrix():
+    """The unvalidated hot path raises ValueError (the plant's defined failure) for H < 0."""
+    with pytest.raises(ValueError, match="positive definite"):
+        ImpulseSolver(0.5, 0.0)._solve(-H_BOX, J_BOX, UP, np.zeros(6), DFB_GRAVITY, None)
+
+
+def test_compiled_eigendecomposition_and_pseudo_inverse():
+    """Jacobi eigh equals numpy's; the pseudo-inverse of a rank-4 PSD N has rank 4 (pinv).
+
+    Tolerances 1e-12 relative: rounding of two eigen-solvers on well-conditioned 8x8
+    matrices (measured 1e-15).
+    """
+    rng = np.random.default_rng(21)
+    X = rng.normal(size=(8, 8))
+    S = X + X.T
+    lam, U = contact._jacobi_eigh(S)
+    np.testing.assert_allclose(lam, np.linalg.eigvalsh(S), rtol=0, atol=1e-12 * np.abs(lam).max())
+    np.testing.assert_allclose(U @ np.diag(lam) @ U.T, S, rtol=0, atol=1e-12 * np.abs(S).max())
+    np.testing.assert_allclose(U.T @ U, np.eye(8), rtol=0, atol=1e-13)
+    B = rng.normal(size=(4, 8))
+    N = B.T @ B  # PSD of rank 4: not invertible
+    N_inv, rank = contact._pinv_kernel(N)
+    assert rank == 4
+    np.testing.assert_allclose(N_inv, np.linalg.pinv(N), rtol=0, atol=1e-12 * np.abs(N_inv).max())
+    N_inv, rank = contact._pinv_kernel(N + np.eye(8))
+    assert rank == 8
+    np.testing.assert_allclose(N_inv @ (N + np.eye(8)), np.eye(8), rtol=0, atol=1e-12)
+
+
+def test_separating_points_get_the_zero_impulse_exactly():
+    """A box leaving the ground: the zero impulse certifies at once (no solve), v_+ = v_free.
+
+    Every point's velocity w = q_1 is in its dual cone (it separates), which is the whole
+    KKT certificate of f = 0 (Eqs 82-84); Clarabel's solution of the same is zero to its
+    tolerance only.
+    """
+    v = np.array([0.3, -0.2, 0.5, 0.4, -0.1, 0.2])  # up at 0.5 m/s, a little rotation
+    res = ImpulseSolver(0.5, 0.3).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    assert res.method == "stick"
+    np.testing.assert_array_equal(res.impulse_W, 0.0)
+    np.testing.assert_allclose(
+        res.v_plus, v + np.linalg.solve(H_BOX, DFB_GRAVITY), rtol=0, atol=1e-15
+    )
+    slow = ImpulseSolver(0.5, 0.3, stick_shortcut=False).solve(H_BOX, J_BOX, UP, v, DFB_GRAVITY)
+    assert slow.method == "clarabel"
+    np.testing.assert_allclose(slow.v_plus, res.v_plus, rtol=0, atol=REL)

@@ -359,7 +359,12 @@ def test_foot_wrench_of_resting_box(box):
     imp = plant.GetOutputPort("contact_impulses").Eval(context).reshape(-1, 3)
     np.testing.assert_allclose(imp.sum(0) / h, w[:3], rtol=1e-12)
     # every resting step (updates at t = k h < 0.1 s) is solved by the exact shortcut
-    assert plant.solver_stats() == {"stick": math.ceil(0.1 / h), "active_set": 0, "clarabel": 0}
+    assert plant.solver_stats() == {
+        "stick": math.ceil(0.1 / h),
+        "active_set": 0,
+        "interior_point": 0,
+        "clarabel": 0,
+    }
 
 
 def test_biped_plastic_drop_with_pd_hold_settles(biped):
