@@ -71,6 +71,10 @@ rm -f "$STAMP"
 # setuptools in the venv itself: tests build a wheel without build isolation (offline).
 "$VPY" -m pip install --quiet --upgrade "setuptools>=77"
 "$VPY" -m pip install --quiet -e "${ROOT}[test]"
+# Compile the numba kernels now (cached in biped_drake/__pycache__), so the first walk's
+# timed loop does not include the compile time (about a minute once; then milliseconds).
+log "compiling the numba kernels (once per install)"
+"$VPY" -m biped_drake.precompile
 want_stamp >"$STAMP"
 log "done: $("$VPY" -c 'import importlib.metadata as m
 print(", ".join(f"{d} {m.version(d)}" for d in ("biped_drake", "drake", "numpy", "pytest", "ruff")))')"

@@ -188,3 +188,16 @@ def test_wheel_install_ships_and_finds_models(tmp_path):
         assert got["num_instances"] >= 1 and got["total_mass"] > 0.0, name
     if (ROOT / "models" / "biped20.urdf").is_file():
         assert "biped20.urdf" in found["models"]
+
+
+def test_precompile_runs_the_kernels_and_reports():
+    """`python -m biped_drake.precompile` (run by scripts/setup_venv.sh) exits 0 and says so."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "biped_drake.precompile"],
+        capture_output=True,
+        text=True,
+        timeout=600,  # a cold numba cache compiles for about a minute on this machine
+        cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "numba kernels compiled and cached in" in proc.stderr
