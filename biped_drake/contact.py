@@ -106,20 +106,21 @@ common steps are compiled (numba kernels, `biped_drake._jit`): the problems are 
    issue asks for the impulse problem to be solved through Drake, so by default every step
    the exact shortcuts above do not certify goes to Clarabel (step 4); this method is as
    accurate as Clarabel (both stop at the same KKT tolerance, neither is exact) and only
-   faster: the default 10 s walk ran at 3.6-4.1x real time with it and 2.9-3.2x without (two
-   interleaved pairs of `diagram.run_walk` in one process). A primal-dual method with
-   Nesterov-Todd scaling and Mehrotra's predictor-corrector (as CVXOPT's coneqp) on the same
-   scaled problem as Clarabel's below, its Newton matrices factored with a pivot floor
-   (1e-13 of their largest diagonal entry: near the optimum they are singular to rounding).
-   Its result is not trusted: from the fourth iterate on, each iterate's impulses are tested
-   by the acceptance above (with w = Q_1 f + q_1 recomputed from f), and the solve stops two
-   iterations after the first certified one (each further iterate is more accurate); if none
-   certifies in 50 iterations (or the iterates break down), Clarabel decides. On the 232
-   walk steps that the all-stick guess misses: 8-17 iterations, 60-100 us (Clarabel: 240-570
-   us), every one certified; against Clarabel at tolerance 1e-10 its v_+ deviates by 6.7e-10
-   median, 2.4e-6 at most (relative to the step's velocity scale), Clarabel's at its default
-   1e-8 by 1.3e-8 and 3.3e-6 (such steps are nearly degenerate: their v_+ is only fixed to
-   ~sqrt(tolerance) by the conditions).
+   faster: the default 10 s walk took 1.92 / 1.50 s of wall time with it and 2.19 / 1.87 s
+   without (two interleaved pairs of `diagram.run_walk` in one process; 974 of its 10240
+   contact steps reach this step). A primal-dual method with Nesterov-Todd scaling and
+   Mehrotra's predictor-corrector (as CVXOPT's coneqp) on the same scaled problem as
+   Clarabel's below, its Newton matrices factored with a pivot floor (1e-13 of their largest
+   diagonal entry: near the optimum they are singular to rounding). Its result is not
+   trusted: from the fourth iterate on, each iterate's impulses are tested by the acceptance
+   above (with w = Q_1 f + q_1 recomputed from f), and the solve stops two iterations after
+   the first certified one (each further iterate is more accurate); if none certifies in 50
+   iterations (or the iterates break down), Clarabel decides. On the 232 walk steps that the
+   all-stick guess misses: 8-17 iterations, 60-100 us (Clarabel: 240-570 us), every one
+   certified; against Clarabel at tolerance 1e-10 its v_+ deviates by 6.7e-10 median, 2.4e-6
+   at most (relative to the step's velocity scale), Clarabel's at its default 1e-8 by 1.3e-8
+   and 3.3e-6 (such steps are nearly degenerate: their v_+ is only fixed to ~sqrt(tolerance)
+   by the conditions).
 
 4. Clarabel (interior point, exact second-order cones) on Eqs 69-71 with the Gram matrix
    Q_1 of step 0: the solver handles the singular Q_1 without regularization and returns a
