@@ -213,6 +213,9 @@ class ContactConfig:
     friction: float = 0.8  # [-] Coulomb friction coefficient mu
     restitution: float = 0.0  # [-] restitution coefficient lambda, 0 = plastic impact
     terrain: str = "flat"  # "flat" ("slope:<deg>" is planned, not supported yet)
+    # impulse plant only: the steps its exact shortcuts do not certify are solved by the
+    # compiled interior point (True) instead of Clarabel through MathematicalProgram (False)
+    interior_point: bool = False
 
     def __post_init__(self):
         self.validate()
@@ -222,6 +225,10 @@ class ContactConfig:
         p = f"{prefix}."
         _in_range(p + "friction", self.friction, 0.0, 2.0, lo_open=True)
         _in_range(p + "restitution", self.restitution, 0.0, 1.0)
+        if not isinstance(self.interior_point, bool):
+            raise ConfigError(
+                p + "interior_point", f"must be true or false, got {self.interior_point!r}"
+            )
         if isinstance(self.terrain, str) and self.terrain.startswith("slope:"):
             raise ConfigError(p + "terrain", f"{self.terrain!r}: slopes are not supported yet")
         _choice(p + "terrain", self.terrain, TERRAINS)

@@ -185,7 +185,7 @@ def make_plant(config: WalkConfig, robot: RobotModel):
 
         return ImpulsePlant(
             robot, time_step=config.time_step, terrain=Flat(), friction=c.friction,
-            restitution=c.restitution,
+            restitution=c.restitution, interior_point=c.interior_point,
         )  # fmt: skip
     if config.plant == "drake":
         from biped_drake.drake_plant import DrakePlant

@@ -49,6 +49,20 @@ def precompile(duration: float = 2.0) -> float:
     x0 = box.neutral_configuration(p_B=[0.0, 0.0, 0.06])
     plant.set_state(sim.get_mutable_context(), x0, np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.3]))
     sim.AdvanceTo(0.2)
+    # the opt-in compiled interior point (contact.interior_point): the box's 4 bottom corners
+    # sliding, with one active-set guess only so that the interior point decides
+    from biped_drake.contact import ImpulseSolver
+
+    x = box.neutral_configuration(p_B=[0.0, 0.0, 0.025])
+    kin = box.kinematics(x)
+    corners = box.contact_points_W(kin)
+    low = np.flatnonzero(corners[:, 2] < corners[:, 2].min() + 1e-9)
+    J = box.point_jacobians(kin, box.contact_links[low], corners[low])
+    v = np.array([0.6, 0.8, 0.0, 0.0, 0.0, 0.0])
+    dfb = -(2.0**-10) * box.bias(x, v)
+    solver = ImpulseSolver(0.3, 0.0, max_active_set=1, interior_point=True)
+    up = np.tile([0.0, 0.0, 1.0], (low.size, 1))
+    solver.solve(box.mass_matrix(x), J, up, v, dfb, None, box.contact_links[low], corners[low])
     # the walk itself (its logger output and figures are not needed)
     log, _ = diagram.run_walk(WalkConfig(duration=duration))
     return time.perf_counter() - start

@@ -116,6 +116,8 @@ INVALID = [  # (dotted field set, bad value, field named in the error)
     ("control_ticks", 100, "control_ticks"),  # 100 * 2**-10 s > step_period / 10
     ("plant", "mujoco", "plant"),
     ("verify_every", -1, "verify_every"),
+    ("contact.interior_point", 1, "contact.interior_point"),
+    ("contact.interior_point", "yes", "contact.interior_point"),
     ("verify_every", 1.5, "verify_every"),
     ("verify_every", True, "verify_every"),
     ("meshcat", 1, "meshcat"),

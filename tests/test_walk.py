@@ -46,6 +46,27 @@ def test_verifier_in_the_walking_diagram():
     assert build_walking_diagram(WalkConfig(verify_every=0)).verifier is None
 
 
+def test_interior_point_option_reaches_the_plant():
+    """contact.interior_point = True: the impulse plant's uncertified steps skip Clarabel.
+
+    2 s of the default walk (standing, then the first steps: the feet's landings and
+    lift-offs are the steps the exact shortcuts do not certify) with the option on uses the
+    compiled interior point; with it off (the default) those steps go to Clarabel.
+    """
+    counts = {}
+    for flag in (False, True):
+        config = WalkConfig(duration=2.0, verify_every=0)
+        config.contact.interior_point = flag
+        wd = build_walking_diagram(config)
+        assert wd.plant._solver.interior_point is flag
+        log, _ = run_walk(config, wd=wd)
+        assert not compute_metrics(log)["fell"]
+        counts[flag] = wd.plant.solver_stats()
+    assert counts[False]["interior_point"] == 0 and counts[False]["clarabel"] > 0
+    assert counts[True]["interior_point"] > 0
+    assert counts[True]["clarabel"] < counts[False]["clarabel"]
+
+
 def test_diagram_has_no_algebraic_loop():
     """The diagram builds (Drake rejects algebraic loops) and the plant has no feedthrough."""
     wd = build_walking_diagram(WalkConfig())
