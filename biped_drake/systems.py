@@ -6,11 +6,18 @@ Timing (all on the plant's tick grid, h = time_step; tick n is time n h):
   on (Drake applies same-time updates together, and the plant's update at tick n reads the
   pre-update values). So the upper layer acts on a one-tick-old measurement; the phase it
   plans for (support, swing phase, reference time) is that of tick n+1, so nothing lags.
+- The posture QP and the swing IK run every `control_ticks` ticks and, in addition, on the
+  tick before each support change (touchdown, lift-off; `TickPhases.due`). The phase
+  durations need not be multiples of the control period (e.g. 51 ticks of double support),
+  and without the extra update the lower layer would switch support with references planned
+  for the old phase for up to control_ticks - 1 ticks: at a lift-off, the new swing leg
+  servoed to the joint references held since its previous swing (tens of degrees off) and
+  the stance foot alone given the double-support share of the weight.
 - The lower layer (hybrid position/force control, `legs.WholeBodyForceControl`) is the
   controller's torque output: computed from the plant state of the same tick, no delay.
   The plant's outputs depend on its state only, so this feedthrough makes no algebraic loop.
 
-Cost: the per-tick paths (the torque output, the planner's idle ticks) read the gait phase
+Cost: the per-tick paths (the torque output, the upper layer's idle ticks) read the gait phase
 from a table of one two-step cycle (`TickPhases`, built from `GaitSchedule.phase`) and do their
 arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 """
@@ -74,6 +81,11 @@ class TickPhases:
     def step_start(self, n: int) -> bool:
         """Return `GaitSchedule.phase(n).step_start`."""
         return n >= self.start and (n - self.start) % self.step_ticks == 0
+
+    def due(self, n: int, control_ticks: int) -> bool:
+        """Return True if an upper-layer update at tick n is due: n is a control tick (a
+        multiple of control_ticks) or the support changes at tick n + 1."""
+        return n % control_ticks == 0 or self.support(n + 1) != self.support(n)
 
 
 def swing_reference(p_start, p_end, height: float, m: float, duration: float):
@@ -330,14 +342,20 @@ class PostureController(LeafSystem):
         w0[2] = w0[8] = 0.5 * self.mass * -self.gravity[2]
         self._wrench = self.DeclareDiscreteState(BasicVector(w0))
         self._target = self.DeclareDiscreteState(BasicVector(np.zeros(9)))
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            schedule.time_step * self.control_ticks, 0.0, self._update
-        )
+        # Every tick; acts when due (control ticks and the ticks before a support change).
+        self._ticks = TickPhases(schedule)
+        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._on_tick)
         self.DeclareStateOutputPort("foot_wrench_ref", self._wrench)
         self.DeclareStateOutputPort("com_target", self._target)
         self._eye = np.eye(3)
 
+    def _on_tick(self, context, discrete_state):
+        ticks = self._ticks
+        if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
+            self._update(context, discrete_state)
+
     def _update(self, context, discrete_state):
+        """COM/attitude feedback (Eq 16) -> foot-wrench QP (Eqs 22-36) for tick n + 1."""
         n = self.schedule.tick(context.get_time())
         ph = self.schedule.phase(n + 1)
         t1 = (n + 1) * self.schedule.time_step
@@ -398,9 +416,8 @@ class LegController(LeafSystem):
         self._ref = self.DeclareDiscreteState(
             BasicVector(np.r_[theta_rest, np.zeros(2 * self.N), 0.0])
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            schedule.time_step * self.control_ticks, 0.0, self._update
-        )
+        # Every tick; acts when due (control ticks and the ticks before a support change).
+        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._on_tick)
         self.DeclareStateOutputPort("joint_ref", self._ref)
         self.DeclareVectorOutputPort(
             "joint_torque", self.N, self._calc_torque,
@@ -413,6 +430,11 @@ class LegController(LeafSystem):
         self._nx, self._nv = robot.num_positions, robot.num_velocities
         self._qdd = np.empty(self.N)
         self._eye = np.eye(3)
+
+    def _on_tick(self, context, discrete_state):
+        ticks = self._ticks
+        if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
+            self._update(context, discrete_state)
 
     def _update(self, context, discrete_state):
         """Swing-foot reference (Eqs 43-44) -> Newton IK -> joint references."""
@@ -451,11 +473,10 @@ class LegController(LeafSystem):
         new[:N] = old[:N]
         new[joints] = theta
         new[N + joints] = thetadot
-        # Feedforward acceleration: backward difference of the velocity reference (zero on
-        # the first swing tick).
-        if m > 0.0:
-            period = self.schedule.time_step * self.control_ticks
-            new[2 * N + joints] = (thetadot - old[N + joints]) / period
+        # Feedforward acceleration: backward difference of the velocity reference over the
+        # time since the last update (zero on the first swing tick).
+        if m > 0.0 and dt > 0.0:
+            new[2 * N + joints] = (thetadot - old[N + joints]) / dt
         new[3 * N] = t
         ref.SetFromVector(new)
 

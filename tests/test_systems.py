@@ -45,6 +45,36 @@ def test_tick_phases_match_schedule(schedule):
         assert ticks.tick(n * schedule.time_step) == schedule.tick(n * schedule.time_step)
 
 
+@pytest.mark.parametrize(
+    "schedule, control_ticks",
+    [
+        (GaitSchedule.from_seconds(2**-10, 1.0, 0.6, 0.05, "right"), 4),  # 614, 51 ticks
+        (GaitSchedule.from_seconds(2**-10, 1.0, 0.5, 0.05, "right"), 4),  # 512, 51 ticks
+        (GaitSchedule.from_seconds(2**-8, 0.0, 0.3, 0.0, "left"), 3),
+    ],
+)
+def test_upper_layer_plans_for_the_support_in_force(schedule, control_ticks):
+    """Updating at the ticks TickPhases.due selects, the support the last update planned for
+    (that of its tick + 1) is the schedule's support at every later tick until the next one;
+    the updates are the control ticks plus one per support change off the control grid."""
+    ticks = TickPhases(schedule)
+    n_end = schedule.start_ticks + 4 * 2 * schedule.step_ticks
+    planned = None
+    extra = 0
+    for n in range(n_end):
+        if planned is not None:  # the torque at tick n uses the references of the last update
+            assert planned == schedule.phase(n).support, n
+        if ticks.due(n, control_ticks):
+            planned = schedule.phase(n + 1).support
+            extra += n % control_ticks != 0
+    changes = sum(
+        schedule.phase(n + 1).support != schedule.phase(n).support and n % control_ticks != 0
+        for n in range(n_end)
+    )
+    assert extra == changes
+    assert changes > 0  # the cases do have phase boundaries off the control grid
+
+
 def test_swing_reference_matches_pendulum():
     """swing_reference equals pendulum.swing_position / swing_velocity (1e-14: a few ulps,
     scalar libm against numpy)."""
@@ -160,15 +190,20 @@ def test_leg_update_tracks_the_swing_reference(setup):
     x = setup.x0.copy()
     v = rng.normal(size=robot.num_velocities) * 0.1
     t = n * s.time_step
-    old = np.r_[setup.x0[12:], rng.normal(size=2 * N) * 0.1, t - 4 * s.time_step]
     lc.GetInputPort("state").FixValue(ctx, np.r_[x, v])
     lc.GetInputPort("plan").FixValue(ctx, plan)
     lc.GetInputPort("foot_wrench_ref").FixValue(ctx, np.zeros(12))
-    ctx.SetDiscreteState(0, old)
     ctx.SetTime(t)
     state = ctx.get_mutable_discrete_state()
-    lc._update(ctx, state)
-    new = state.get_vector(0).get_value().copy()
+    # The last update 4 ticks ago (a control period) and 2 ticks ago (an extra update before
+    # a support change): the acceleration is the difference over that time.
+    news = {}
+    for back in (4, 2):
+        old = np.r_[setup.x0[12:], rng.normal(size=2 * N) * 0.1, t - back * s.time_step]
+        ctx.SetDiscreteState(0, old)
+        lc._update(ctx, state)
+        news[back] = (old, state.get_vector(0).get_value().copy())
+    old, new = news[4]
     p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
     p_ref = pendulum.swing_position(p0, p1, 0.04, ph.swing_phase)
     v_ref = pendulum.swing_velocity(p0, p1, 0.04, ph.swing_phase, s.swing_duration)
@@ -185,9 +220,45 @@ def test_leg_update_tracks_the_swing_reference(setup):
     others = np.setdiff1d(np.arange(N), swing.joints)
     assert np.array_equal(new[others], old[others])
     assert not new[N + others].any() and not new[2 * N + others].any()
-    period = 4 * s.time_step
-    want = (new[N + swing.joints] - old[N + swing.joints]) / period
-    assert np.array_equal(new[2 * N + swing.joints], want) and new[3 * N] == t
+    for back, (old, new) in news.items():
+        want = (new[N + swing.joints] - old[N + swing.joints]) / (back * s.time_step)
+        assert np.array_equal(new[2 * N + swing.joints], want) and new[3 * N] == t
+
+
+def test_leg_controller_acts_before_a_lift_off_off_the_control_grid(setup):
+    """With 51 ticks of double support and a 4-tick control period, the lift-off of step 0 is
+    off the control grid: the per-tick event updates the references on the tick before it
+    (the first swing tick: the sole reference is the swing start, no feedforward
+    acceleration), and leaves them alone on the other ticks between control ticks."""
+    robot, s = setup.robot, setup.schedule
+    lc, ctx = make_leg_controller(setup)
+    n_off = s.start_ticks + s.ds_ticks  # first swing tick of step 0
+    assert n_off % lc.control_ticks != 0 and s.phase(n_off).swing_phase == 0.0
+    N = robot.num_joints
+    plan = walking_plan(setup, s.phase(n_off).stance)
+    swing = setup.legs[LEFT if s.phase(n_off).stance == RIGHT else RIGHT]
+    lc.GetInputPort("state").FixValue(ctx, np.r_[setup.x0, np.zeros(robot.num_velocities)])
+    lc.GetInputPort("plan").FixValue(ctx, plan)
+    lc.GetInputPort("foot_wrench_ref").FixValue(ctx, np.zeros(12))
+    stale = np.r_[setup.x0[12:] + 0.3, np.zeros(2 * N), 0.0]  # held since the last swing
+    acted = []
+    for n in range(n_off - 3, n_off + 1):
+        if n % lc.control_ticks == 0:
+            continue
+        ctx.SetDiscreteState(0, stale)
+        ctx.SetTime(n * s.time_step)
+        state = ctx.get_mutable_discrete_state()
+        lc._on_tick(ctx, state)
+        if not np.array_equal(state.get_vector(0).get_value(), stale):
+            acted.append(n)
+            new = state.get_vector(0).get_value().copy()
+    assert acted == [n_off - 1]
+    x_ik = setup.x0.copy()
+    x_ik[12:] = new[:N]
+    _, p = robot.foot_pose(robot.kinematics(x_ik), swing.foot)
+    # 1e-7: the IK tolerance; the swing starts at PLAN_P_SWING0.
+    assert np.abs(p - plan[PLAN_P_SWING0]).max() < 1e-7
+    assert not new[2 * N : 3 * N].any() and new[3 * N] == (n_off - 1) * s.time_step
 
 
 def test_planner_acts_only_before_step_starts(setup):

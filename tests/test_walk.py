@@ -120,14 +120,7 @@ def check_stable(log, m, velocity):
 
 
 COMMANDS = [(0.0, 0.5), (0.4, 0.5), (0.25, 0.4), (0.25, 0.6), (0.4, 0.4), (0.4, 0.6), (0.1, 0.45)]
-SAP_ZMP_GAP = pytest.mark.xfail(
-    strict=True, reason="known gap: on the SAP plant at 0.4 m/s, 0.6 s/step the ZMP leaves the sole"
-)
-CASES = [
-    pytest.param(v, T, plant, marks=SAP_ZMP_GAP if (plant, v, T) == ("drake", 0.4, 0.6) else ())
-    for plant in PLANTS
-    for v, T in COMMANDS
-]
+CASES = [pytest.param(v, T, plant) for plant in PLANTS for v, T in COMMANDS]
 
 
 @pytest.mark.slow
