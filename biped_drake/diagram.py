@@ -381,12 +381,14 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     com = np.empty((T, 3))
     com_ref = np.empty((T, 3))
     feet = {RIGHT: np.empty((T, 3)), LEFT: np.empty((T, 3))}
+    yaw = {RIGHT: np.empty(T), LEFT: np.empty(T)}  # sole yaw about world z [rad]
     for i in range(T):
         kin = robot.kinematics(X[i])
         com[i] = dynamics.center_of_mass(robot.tree, kin)
         com_ref[i] = setup.reference.command(t[i])[0]
         for side, leg in setup.legs.items():
-            feet[side][i] = robot.foot_pose(kin, leg.foot)[1]
+            R_WS, feet[side][i] = robot.foot_pose(kin, leg.foot)
+            yaw[side][i] = np.arctan2(R_WS[1, 0], R_WS[0, 0])
     order = [f.name for f in robot.feet]
     iR = order.index(setup.legs[RIGHT].foot.name)
     iL = order.index(setup.legs[LEFT].foot.name)
@@ -422,6 +424,8 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
         "wrench_ref": logs["wrench_ref"].data().T,
         "foot_right": feet[RIGHT],
         "foot_left": feet[LEFT],
+        "foot_yaw_right": yaw[RIGHT],
+        "foot_yaw_left": yaw[LEFT],
         "support": support,
         "contact": contact,
         "plan": logs["plan"].data().T,
