@@ -191,6 +191,10 @@ def main(argv=None) -> int:
         ratio = results["impulse"]["wall_time"] / results["drake"]["wall_time"]
         verdict = "met" if ratio <= 1.0 else "not met"
         print(f"\nwall-time ratio impulse / drake = {ratio:.3f} (target <= 1.0: {verdict})")
+    if "impulse" in results:
+        rtf = results["impulse"]["real_time_factor"]
+        verdict = "met" if rtf >= 2.0 else "not met"
+        print(f"impulse plant real-time factor = {rtf:.2f} (issue 4 target >= 2: {verdict})")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         keep = {n: {k: m[k] for k in m if k != "touchdown_times"} for n, m in results.items()}
