@@ -334,3 +334,41 @@ def test_progress_tty_redraws_in_place():
     text = buf.getvalue()
     assert text.count("\r") == 5 + 1 and text.count("\n") == 1 and text.endswith("\n")
     assert "t =   2.00 / 2.00 s (100%)" in text.splitlines()[-1]
+
+
+SWEEP = Path(__file__).resolve().parents[1] / "diagrams" / "command_sweep.py"
+
+
+def _sweep(*args):
+    return subprocess.run(
+        [sys.executable, str(SWEEP), *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_command_sweep_reports_each_walk_and_its_verdict():
+    """diagrams/command_sweep.py: one row per walk; exit 0 when all pass, 1 when one fails.
+
+    A 3 s walk at 0.25 m/s has walked for 2 s: over its last 1.5 s window the speed is on
+    command (passes); a 1.2 s walk at 0.4 m/s ends in the speed ramp (fails "speed").
+    """
+    ok = _sweep("--plants", "impulse", "--velocities", "0.25", "--periods", "0.5",
+                "--duration", "3")  # fmt: skip
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    rows = [r for r in ok.stdout.splitlines() if r.startswith("impulse ")]
+    assert len(rows) == 1 and rows[0].endswith("pass"), ok.stdout
+    assert "1 of 1 walks pass" in ok.stdout
+    bad = _sweep("--plants", "impulse", "--velocities", "0.4", "--periods", "0.5",
+                 "--duration", "1.2")  # fmt: skip
+    assert bad.returncode == 1, bad.stdout + bad.stderr[-2000:]
+    assert "speed" in bad.stdout and "0 of 1 walks pass" in bad.stdout
+
+
+@pytest.mark.parametrize(
+    "args", [["--velocities", "-1"], ["--periods", "2"], ["--plants", "mujoco"], ["--bogus"]]
+)
+def test_command_sweep_rejects_bad_arguments_in_one_line(args):
+    """A bad grid value or flag: exit status 2, one line naming the script, no traceback."""
+    proc = _sweep(*args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("command_sweep.py: error: "), lines
