@@ -78,15 +78,27 @@ _TILE_LIGHT = np.array([0.78, 0.80, 0.76])
 _TILE_DARK = np.array([0.62, 0.65, 0.60])
 
 
-def make_meshcat(port: int | None = None) -> Meshcat:
-    """Return Drake's Meshcat served on localhost at port (None: 7000-7099, 0: any free port)."""
+def make_meshcat(port: int | None = None, quiet: bool = False) -> Meshcat:
+    """Return Drake's Meshcat served on localhost at port (None: 7000-7099, 0: any free port).
+
+    quiet: do not log Drake's "Meshcat listening for connections at ..." line (a Meshcat
+    that only records the offline replay, nobody is meant to connect).
+    """
     if port is not None:
         if isinstance(port, bool) or not isinstance(port, (int, np.integer)):
             raise TypeError(f"port must be an int or None, got {type(port).__name__}")
         if not 0 <= int(port) <= 65535:
             raise ValueError(f"port must be in [0, 65535] (0: any free port), got {port}")
         port = int(port)
-    return Meshcat(MeshcatParams(host="localhost", port=port))
+    if not quiet:
+        return Meshcat(MeshcatParams(host="localhost", port=port))
+    drake_log = logging.getLogger("drake")  # pydrake forwards Drake's C++ log here
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)
+    try:
+        return Meshcat(MeshcatParams(host="localhost", port=port))
+    finally:
+        drake_log.setLevel(level)
 
 
 def _check_period(publish_period) -> float:
