@@ -37,7 +37,6 @@ import numpy as np
 from biped_drake import diagram
 from biped_drake.config import WalkConfig
 from biped_drake.drake_plant import DrakePlant
-from biped_drake.report import compute_metrics
 from biped_drake.robot import RobotModel
 from biped_drake.scripting import ScriptParser, positive, positive_int
 
@@ -108,8 +107,8 @@ def lowest_contact_point(log, robot: RobotModel) -> float:
 def walk(plant: str, duration: float, robot: RobotModel) -> tuple[dict, dict]:
     """Walk the default configuration on plant for duration [s]; return (log, metrics)."""
     config = WalkConfig(plant=plant, duration=duration)
-    log, wall = diagram.run_walk(config)
-    metrics = compute_metrics(log, wall)
+    result = diagram.run_walk(config)
+    log, metrics = result.log, dict(result.metrics)
     metrics.update(foot_slip(log, robot))
     metrics["lowest_contact_point"] = lowest_contact_point(log, robot)
     return log, metrics

@@ -12,18 +12,31 @@ config.yaml, figures) and prints the summary table on stdout.
 Results folder: ``--out DIR``, or by default ``results/<YYYYmmdd-HHMMSS>`` under the current
 directory, with ``results/latest`` a symlink to the newest one.
 
-Exit status: 0 walked without falling; 1 the robot fell (or the walk could not run);
-2 bad flags or values (one line on stderr, no traceback); 130 interrupted (Ctrl-C).
+Every run ends with its results (DESIGN "How a run ends"): summary.json holds the outcome
+(completed, fell, stopped, interrupted), its end time and reason; the folder the log up to
+there, the config, the replay and the figures. Exit status: 0 completed; 1 the robot fell
+or the run stopped on a numerical or solver failure; 2 bad flags, values, model or results
+folder (one line on stderr, no traceback); 130 interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-__all__ = ["Progress", "build_parser", "config_from_args", "default_out_dir", "main", "walk_main"]
+__all__ = [
+    "Progress",
+    "build_parser",
+    "config_from_args",
+    "default_out_dir",
+    "load_robot",
+    "main",
+    "resolve_out",
+    "walk_main",
+]
 
 # Config fields set by a flag: a ConfigError on one of them is reported as that flag's error.
 FLAG_OF_FIELD = {
@@ -59,14 +72,17 @@ def build_parser(prog: str = "walk") -> argparse.ArgumentParser:
     """Return the argument parser of the walk command (errors raise UsageError)."""
     p = _Parser(
         prog=prog,
+        allow_abbrev=False,
         description=(
             "Walk the Fujimoto & Kawamura (1998) biped in a Drake diagram; write the results "
             "folder (log.npz, summary.json, config.yaml, zmp.png, com.png, forces.png) and "
             "print a summary. Defaults are the paper's values."
         ),
         epilog=(
-            "Exit status: 0 walked, 1 fell, 2 bad arguments. Default --out: "
-            "results/<YYYYmmdd-HHMMSS> (and the symlink results/latest) in the current directory."
+            "Exit status: 0 completed, 1 fell or stopped (a numerical or solver failure), 2 bad "
+            "arguments, model or results folder, 130 interrupted. Default --out: "
+            "results/<YYYYmmdd-HHMMSS> (and the symlink results/latest, moved to each finished "
+            "run) in the current directory."
         ),
     )
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (10)")
@@ -75,7 +91,10 @@ def build_parser(prog: str = "walk") -> argparse.ArgumentParser:
     p.add_argument("--double-support", type=float, metavar="S", help="double support [s] (0.05)")
     p.add_argument("--model", metavar="FILE", help="model: shipped name or path (biped20.urdf)")
     p.add_argument("--config", metavar="FILE", type=Path, help="YAML config; flags override it")
-    p.add_argument("--out", metavar="DIR", type=Path, help="results folder (see below)")
+    p.add_argument("--out", metavar="DIR", help="results folder (see below)")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace the results of a run already in --out"
+    )
     p.add_argument(
         "--meshcat", action="store_const", const=True, default=None, help="view in Meshcat"
     )
@@ -115,12 +134,62 @@ def config_from_args(args: argparse.Namespace):
         raise UsageError(f"argument --config: {err}") from None
     try:
         path = config.model_file()
-    except FileNotFoundError as err:
+    except (FileNotFoundError, IsADirectoryError) as err:
         where = "argument --model: " if "--model" in given else ""
         raise UsageError(f"{where}{err}") from None
     if Path(config.model).name != config.model:  # a path, not a shipped name: make it absolute
         config.model = str(path)
     return config
+
+
+def load_robot(config, flag_given: bool = True):
+    """Return the RobotModel of config.model, checked to be a walkable biped (two legs).
+
+    Raises UsageError naming the file and the cause for every model problem (missing,
+    a folder, empty, malformed, zero masses, not two feet).
+    """
+    from biped_drake.legs import find_legs
+    from biped_drake.robot import RobotModel
+
+    where = "argument --model: " if flag_given else "model: "
+    path = config.model_file()
+    try:
+        robot = RobotModel.from_file(path)
+        find_legs(robot)
+    except (OSError, ValueError) as err:
+        reason = str(err)
+        if str(path) not in reason and path.name not in reason:
+            reason = f"{path}: {reason}"
+        raise UsageError(f"{where}{reason}") from None
+    return robot
+
+
+def resolve_out(text: str | None, overwrite: bool) -> tuple[Path, bool]:
+    """Return (results folder, is_default) for --out; raise UsageError for a bad one.
+
+    Refused: an empty path, an existing file, a folder that cannot be created, and a folder
+    that holds another run's results unless overwrite (the run then replaces them).
+    """
+    from biped_drake import report
+
+    if text is None:
+        return default_out_dir(), True
+    if not text.strip():
+        raise UsageError("argument --out: must be a folder path, got ''")
+    out = Path(text).expanduser()
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"argument --out: {out} exists and is not a folder")
+    if out.is_dir() and report.holds_results(out) and not overwrite:
+        raise UsageError(
+            f"argument --out: {out} holds another run's results (summary.json or log.npz); "
+            "pass --overwrite to replace them"
+        )
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"argument --out: cannot create or write {out} ({parent} is read-only)")
+    return out, False
 
 
 def default_out_dir(root="results", now: float | None = None) -> Path:
@@ -201,64 +270,69 @@ def _load_run_walk():
     return run_walk
 
 
+_ENDED = {
+    "fell": "the robot fell at t = {t:.3f} s: {reason}",
+    "stopped": "the run stopped at t = {t:.3f} s: {reason}",
+    "interrupted": "{reason}",
+}
+
+
 def walk_main(argv=None, *, run_walk=None, prog: str = "walk") -> int:
     """Run the walk command with argv (default sys.argv[1:]); return the exit status."""
     parser = build_parser(prog)
     try:
         args = parser.parse_args(argv)
         config = config_from_args(args)
+        robot = load_robot(config, flag_given=args.model is not None)
+        out, default = resolve_out(args.out, args.overwrite)
     except UsageError as err:
         print(f"{prog}: error: {err} (see --help)", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted during start-up (nothing simulated)", file=sys.stderr)
+        return 130
 
     from biped_drake import report
-
-    if run_walk is None:
-        try:
-            run_walk = _load_run_walk()
-        except RuntimeError as err:
-            print(f"{prog}: error: {err}", file=sys.stderr)
-            return 1
-    out = Path(args.out) if args.out is not None else default_out_dir()
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        print(f"{prog}: error: argument --out: cannot create {out}: {err}", file=sys.stderr)
-        return 2
-    if args.out is None:
-        _link_latest(out)
-
     from biped_drake.config import ConfigError
 
     progress = Progress(config.duration)
     try:
-        log, wall_time = run_walk(config, out, progress=progress)
+        if run_walk is None:
+            run_walk = _load_run_walk()
+        result = run_walk(
+            config,
+            out,
+            progress=progress,
+            robot=robot,
+            figures=not args.no_figures,
+            overwrite=args.overwrite,
+        )
     except KeyboardInterrupt:
         progress.close()
-        print(f"{prog}: interrupted", file=sys.stderr)
+        print(f"{prog}: interrupted during start-up (nothing simulated)", file=sys.stderr)
         return 130
-    except ConfigError as err:  # a value the diagram cannot run (e.g. an unavailable plant)
+    except (ConfigError, ValueError) as err:  # a value or model the diagram cannot set up
         progress.close()
-        flag = FLAG_OF_FIELD.get(err.field)
+        field_name = getattr(err, "field", None)
+        flag = FLAG_OF_FIELD.get(field_name)
         where = (
             f"argument {flag}: " if flag and getattr(args, _DEST_OF_FLAG[flag]) is not None else ""
         )
-        print(f"{prog}: error: {where}{err}", file=sys.stderr)
+        print(f"{prog}: error: {where}cannot set up the walk: {err}", file=sys.stderr)
         return 2
-    progress.close()
-
-    metrics = report.compute_metrics(log, wall_time)
-    report.write_results(out, log, metrics, config)
-    if not args.no_figures:
-        from biped_drake.robot import RobotModel
-
-        report.write_figures(log, out, robot=RobotModel.from_file(config.model_file()))
-    print(report.summary_table(metrics, config))
-    print(f"results: {out}")
-    if metrics["fell"]:
-        print(f"{prog}: the robot fell at t = {metrics['fall_time']:.2f} s", file=sys.stderr)
+    except RuntimeError as err:
+        progress.close()
+        print(f"{prog}: error: {err}", file=sys.stderr)
         return 1
-    return 0
+    progress.close()
+    print(report.summary_table(result.metrics, config, result.summary()))
+    print(f"results: {out}")
+    if default:
+        _link_latest(out)  # only now: the folder holds a finished run
+    if result.outcome in _ENDED:
+        line = _ENDED[result.outcome].format(t=result.end_time, reason=result.reason)
+        print(f"{prog}: {line}", file=sys.stderr)
+    return result.exit_status
 
 
 def main() -> None:

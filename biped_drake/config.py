@@ -18,12 +18,15 @@ and write one back with ``dump_config(config)`` (``pydrake.common.yaml.yaml_dump
 Units: SI, stated per field [m], [s], [m/s].
 """
 
+import copy
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from biped_drake import model_path, models_dir
 
@@ -39,6 +42,7 @@ __all__ = [
 ]
 
 PLANTS = ("impulse", "drake")
+MAX_TIME_STEP = 0.002  # [s] the coarsest plant step the default walk runs at (2^-8 diverges)
 SUPPORT_FEET = ("right", "left")
 TERRAINS = ("flat",)  # "slope:<deg>" is planned; rejected with a clear message until then
 
@@ -240,7 +244,7 @@ class WalkConfig:
 
     model: str = "biped20.urdf"  # shipped model name (biped_drake.model_path) or a file path
     duration: float = 10.0  # [s] simulated time
-    time_step: float = 2.0**-10  # [s] plant step; exact in binary (DESIGN, drake#15021)
+    time_step: float = 2.0**-10  # [s] plant step in (0, 0.002]; exact in binary (drake#15021)
     control_ticks: int = 4  # upper-layer control period = control_ticks * time_step (~3.9 ms)
     gait: GaitConfig = field(default_factory=GaitConfig)
     posture: PostureConfig = field(default_factory=PostureConfig)
@@ -264,7 +268,14 @@ class WalkConfig:
         if not isinstance(self.model, str) or not self.model.strip():
             raise ConfigError("model", f"must be a non-empty file name or path, got {self.model!r}")
         _in_range("duration", self.duration, 0.0, lo_open=True, unit="s")
-        dt = _in_range("time_step", self.time_step, 0.0, 0.01, lo_open=True, unit="s")
+        try:
+            dt = _in_range("time_step", self.time_step, 0.0, MAX_TIME_STEP, lo_open=True, unit="s")
+        except ConfigError as err:
+            raise ConfigError(
+                "time_step",
+                f"{err.reason} (explicit Euler: the default walk diverges at coarser steps, "
+                "e.g. at t = 2.2 s with 2^-8 s)",
+            ) from None
         n = self.control_ticks
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ConfigError("control_ticks", f"must be an integer >= 1, got {n!r}")
@@ -299,6 +310,8 @@ class WalkConfig:
             except FileNotFoundError:
                 pass
         path = Path(name).expanduser()
+        if path.is_dir():
+            raise IsADirectoryError(f"model: {name!r} is a directory, not a URDF/SDFormat file")
         if not path.is_file():
             raise FileNotFoundError(
                 f"model: {name!r} is neither a shipped model (in {models_dir()}) nor a file"
@@ -307,6 +320,20 @@ class WalkConfig:
 
 
 _SECTIONS = {"gait": GaitConfig, "posture": PostureConfig, "contact": ContactConfig}
+
+
+_DECIMAL = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+
+
+def _is_number(value) -> bool:
+    """Return True for a YAML number: an int or float, or a decimal string such as '1e-1'
+    (YAML 1.2 reads it as a number, YAML 1.1 parsers as a string; Drake's typed loader
+    reads it as a number)."""
+    if isinstance(value, bool):
+        return False
+    return isinstance(value, (int, float)) or (
+        isinstance(value, str) and bool(_DECIMAL.match(value))
+    )
 
 
 def _check_keys(data, schema, where: str, prefix: str = "") -> None:
@@ -327,7 +354,7 @@ def _check_keys(data, schema, where: str, prefix: str = "") -> None:
         kind = known[key].type  # a real type: pydrake's yaml needs them (no string annotations)
         if prefix == "" and key in _SECTIONS:
             _check_keys(value, _SECTIONS[key], where, prefix=f"{name}.")
-        elif kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        elif kind is float and not _is_number(value):
             raise ConfigError(name, f"must be a number, got {value!r} (in {where})")
         elif kind is int and (isinstance(value, bool) or not isinstance(value, int)):
             raise ConfigError(name, f"must be an integer, got {value!r} (in {where})")
@@ -336,27 +363,71 @@ def _check_keys(data, schema, where: str, prefix: str = "") -> None:
         elif kind is str and not isinstance(value, str):
             raise ConfigError(name, f"must be a string, got {value!r} (in {where})")
         elif kind == list[float] and not (
-            isinstance(value, list)
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+            isinstance(value, list) and all(_is_number(v) for v in value)
         ):
             raise ConfigError(name, f"must be a list of numbers, got {value!r} (in {where})")
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader that rejects a key repeated in one mapping."""
+
+
+def _unique_mapping(loader, node, deep=False):
+    seen = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", key_node.start_mark
+            )
+        seen.add(key)
+    return loader.construct_mapping(node, deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _unique_mapping)
+
+
+def _read_text(path: Path) -> str:
+    """Return the UTF-8 text of a config file, or raise ConfigError naming what it is not."""
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise ConfigError(str(path), f"cannot read the file: {err.strerror or err}") from None
+    if b"\0" in data:
+        raise ConfigError(str(path), "a binary file, not a YAML text file")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            str(path), f"not a UTF-8 text file (byte 0x{data[err.start]:02x} at offset {err.start})"
+        ) from None
+
+
 def load_config(path, defaults: WalkConfig | None = None) -> WalkConfig:
-    """Return the validated WalkConfig of a YAML file; fields absent from it keep `defaults`."""
+    """Return the validated WalkConfig of a YAML file; fields absent from it keep `defaults`.
+
+    Raises FileNotFoundError for a missing file, ConfigError (naming the field, or the file)
+    for a folder, a binary or non-UTF-8 file, invalid YAML, a duplicate key, an unknown
+    field or a bad value. Numbers may be written as YAML 1.2 allows (``1e-1``).
+    """
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(str(path), "is a directory, not a YAML file")
     if not path.is_file():
         raise FileNotFoundError(f"config file not found: {path}")
-    text = path.read_text()
-    base = dataclasses.replace(defaults) if defaults is not None else WalkConfig()
+    text = _read_text(path)
+    base = copy.deepcopy(defaults) if defaults is not None else WalkConfig()
     if not text.strip():
         return base
     where = str(path)
     try:
-        raw = yaml_load(data=text)
-    except Exception as err:  # the YAML parser reports syntax errors through RuntimeError
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise ConfigError(where, f"not valid YAML: {first}") from err
+        raw = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass
+    except yaml.YAMLError as err:
+        first = str(err).strip().splitlines()
+        problem = getattr(err, "problem", None)
+        mark = getattr(err, "problem_mark", None)
+        what = f"{problem} (line {mark.line + 1})" if problem and mark else first[-1]
+        raise ConfigError(where, f"not valid YAML: {what}") from None
     if raw is None:
         return base
     _check_keys(raw, WalkConfig, where)

@@ -11,12 +11,17 @@ Simulator at the plant's fixed step and returns the log of DESIGN's results fold
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import signal
+import threading
 import time
-from dataclasses import dataclass
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -24,6 +29,7 @@ from biped_drake import dynamics, pendulum
 from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT, GaitSchedule
 from biped_drake.legs import Leg, find_legs, solve_leg_ik
+from biped_drake.monitor import FallMonitor
 from biped_drake.posture import FootWrenchQP, PostureGains
 from biped_drake.robot import RobotModel
 from biped_drake.systems import (
@@ -169,6 +175,7 @@ class WalkingDiagram:
     meshcat: object = None
     visualization: object = None  # biped_drake.visualize.Visualization when meshcat is given
     verifier: DynamicsVerifier | None = None  # None when config.verify_every == 0
+    monitor: FallMonitor | None = None  # ends the simulation at a fall
 
 
 def make_plant(config: WalkConfig, robot: RobotModel):
@@ -268,6 +275,14 @@ def build_walking_diagram(
         "wrench_ref": LogVectorOutput(posture.GetOutputPort("foot_wrench_ref"), builder, period),
         "plan": LogVectorOutput(planner.GetOutputPort("plan"), builder, period),
     }
+    # The fall watch (DESIGN "How a run ends"): checked every control period, it ends the
+    # simulation at a fall; its signals are logged with the rest.
+    monitor = builder.AddSystem(FallMonitor(robot, setup.z_c, period))
+    monitor.set_name("fall_monitor")
+    builder.Connect(state, monitor.GetInputPort("state"))
+    loggers["fall_signals"] = LogVectorOutput(
+        monitor.GetOutputPort("fall_signals"), builder, period
+    )
     verifier = None
     if config.verify_every:
         # The MultibodyPlant check of the Newton-Euler H and b at the simulated states
@@ -293,7 +308,7 @@ def build_walking_diagram(
     diagram = builder.Build()
     diagram.set_name("biped_walking")
     return WalkingDiagram(
-        diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz, verifier
+        diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz, verifier, monitor
     )
 
 
@@ -316,55 +331,235 @@ def debounce(codes: np.ndarray, min_run: int) -> np.ndarray:
     return out
 
 
-def fell(robot: RobotModel, x: np.ndarray, z_c: float) -> bool:
-    """Return True if the COM dropped below 60 % of z_c or the body tilted over 45 deg."""
-    com = robot.com(x)
-    tilt = np.degrees(np.arccos(np.clip(x[3:12].reshape(3, 3)[2, 2], -1.0, 1.0)))
-    return bool(com[2] < 0.6 * z_c or tilt > 45.0)
+EXIT_STATUS = {"completed": 0, "fell": 1, "stopped": 1, "interrupted": 130}
 
 
-def run_walk(config: WalkConfig, out_dir=None, progress=None, wd: WalkingDiagram | None = None):
-    """Simulate the walk; return (log dict of DESIGN's results folder, wall time [s])."""
+@dataclass
+class WalkResult:
+    """How a walking run ended (DESIGN "How a run ends") and what it recorded.
+
+    outcome: "completed", "fell", "stopped" (a numerical or solver failure) or "interrupted";
+    end_time [s]: the simulated time the log ends at; reason: one line (None if completed);
+    log: DESIGN's log dict up to end_time; wall_time [s] of the simulation loop; metrics:
+    `report.compute_metrics` of the log; files: the results folder's files written.
+    """
+
+    outcome: str
+    end_time: float
+    reason: str | None
+    log: dict
+    wall_time: float
+    metrics: dict
+    out_dir: Path | None = None
+    files: dict = field(default_factory=dict)
+    traceback: str | None = None  # the failure's traceback of a "stopped" run
+
+    @property
+    def exit_status(self) -> int:
+        """Return the command's exit status: 0 completed, 1 fell or stopped, 130 interrupted."""
+        return EXIT_STATUS[self.outcome]
+
+    def summary(self) -> dict:
+        """Return {"outcome", "end_time", "reason"} as written at the top of summary.json."""
+        return {"outcome": self.outcome, "end_time": self.end_time, "reason": self.reason}
+
+
+class _Interrupts:
+    """Counts SIGINTs (Ctrl-C) received while a run is inside `_sigint_flag`."""
+
+    def __init__(self):
+        self.count = 0
+
+    def is_set(self) -> bool:
+        """Return True once a SIGINT was received."""
+        return self.count > 0
+
+
+@contextlib.contextmanager
+def _sigint_flag():
+    """Yield an `_Interrupts` counter of SIGINTs (Ctrl-C) while inside (main thread only).
+
+    In the main thread SIGINT then no longer raises KeyboardInterrupt in the middle of a
+    plant step: the run stops at the next chunk boundary with a consistent state and saves
+    what it simulated. Elsewhere (a worker thread) the handler cannot be installed and a
+    KeyboardInterrupt, if any, is caught by the run.
+    """
+    flag = _Interrupts()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def handler(signum, frame):
+        flag.count += 1
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _one_line(err: BaseException) -> str:
+    """Return 'ExceptionType: first line of the message'."""
+    text = str(err).strip()
+    first = text.splitlines()[0] if text else ""
+    return f"{type(err).__name__}: {first}" if first else type(err).__name__
+
+
+def _simulate(simulator, t_end: float, period: float, progress, interrupted, start: float):
+    """Advance to t_end in chunks; return (outcome, reason, traceback text or None).
+
+    The chunks (~0.1 s of simulated time, between progress reports and interrupt checks)
+    are whole multiples of the logging period, so an interrupted log ends where it stopped.
+    """
+    context = simulator.get_context()
+    chunk = period * max(1, round(0.1 / period))
+    n = 0
+    t = 0.0
+    while t < t_end - 1e-12:
+        n += 1
+        t = min(n * chunk, t_end)
+        try:
+            status = simulator.AdvanceTo(t)
+        except KeyboardInterrupt:  # outside the main thread, or during the first step
+            return "interrupted", None, None
+        except Exception as err:  # a solver, linear-algebra or divergence failure
+            return "stopped", _one_line(err), traceback.format_exc()
+        if progress is not None:
+            progress(context.get_time(), time.perf_counter() - start)
+        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            message = status.message()
+            return "fell", message.removeprefix("fell: "), None
+        if interrupted.is_set():
+            return "interrupted", None, None
+    return "completed", None, None
+
+
+def run_walk(
+    config: WalkConfig,
+    out_dir=None,
+    progress=None,
+    wd: WalkingDiagram | None = None,
+    *,
+    robot: RobotModel | None = None,
+    figures: bool = True,
+    overwrite: bool = False,
+) -> WalkResult:
+    """Simulate the walk; return its WalkResult (a fall or a failure is a result, not an error).
+
+    out_dir: write the results folder there (log.npz, summary.json, config.yaml, replay.html
+    and, with figures, the PNG figures) whatever the outcome; a folder that holds another
+    run's results raises FileExistsError unless overwrite (its files are removed first).
+    progress(t_sim, wall_elapsed) is called every 0.1 s of simulated time. Ctrl-C (SIGINT)
+    ends the simulation: outcome "interrupted", and what was simulated is saved.
+    """
+    from biped_drake import report
+
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None and report.holds_results(out) and not overwrite:
+        raise FileExistsError(f"{out} holds another run's results (pass overwrite=True)")
     if wd is None:
         # Every walk with a results folder is recorded for the offline replay; --meshcat also
         # serves the live view on Drake's default port.
-        record = config.meshcat or out_dir is not None
-        meshcat = make_meshcat(port=None if config.meshcat else 0) if record else None
-        wd = build_walking_diagram(config, meshcat=meshcat)
+        record = config.meshcat or out is not None
+        meshcat = None
+        if record:
+            meshcat = make_meshcat(port=None if config.meshcat else 0, quiet=not config.meshcat)
+        wd = build_walking_diagram(config, robot=robot, meshcat=meshcat)
     setup = wd.setup
-    robot = setup.robot
     simulator = Simulator(wd.diagram)
     context = simulator.get_mutable_context()
     plant_context = wd.plant.GetMyMutableContextFromRoot(context)
-    wd.plant.set_state(plant_context, setup.x0, np.zeros(robot.num_velocities))
-    nx = robot.num_positions
+    wd.plant.set_state(plant_context, setup.x0, np.zeros(setup.robot.num_velocities))
 
     viz = wd.visualization
     if viz is not None:
         viz.start_recording()  # before Initialize: the t = 0 frame is recorded too
     if config.meshcat:
         simulator.set_target_realtime_rate(1.0)
-    simulator.Initialize()
-    t_end = config.duration
-    chunk = 0.1
-    start = time.perf_counter()
-    t = 0.0
-    while t < t_end - 1e-12:
-        t = min(t + chunk, t_end)
-        simulator.AdvanceTo(t)
-        if progress is not None:
-            progress(context.get_time(), time.perf_counter() - start)
-        s = wd.plant.GetOutputPort("state").Eval(plant_context)
-        if fell(robot, s[:nx], setup.z_c):
-            _log.warning("stopped at t = %.3f s: the robot fell", context.get_time())
-            break
-    wall = time.perf_counter() - start
-    if viz is not None and out_dir is not None:
-        from pathlib import Path
+    with _sigint_flag() as interrupted:
+        start = time.perf_counter()
+        try:
+            simulator.Initialize()
+            outcome, reason, tb = _simulate(
+                simulator, config.duration, config.control_period, progress, interrupted, start
+            )
+        except Exception as err:  # an initialization event failed
+            outcome, reason, tb = "stopped", _one_line(err), traceback.format_exc()
+        wall = max(time.perf_counter() - start, 1e-9)
+        log = collect_log(wd, context)
+        end = float(log["t"][-1])
+        if outcome == "stopped":
+            reason = f"{reason} (log ends at t = {end:.3f} s)"
+        elif outcome == "interrupted":
+            reason = f"interrupted at t = {end:.3f} s"
+        metrics = report.compute_metrics(log, wall)
+        result = WalkResult(outcome, end, reason, log, wall, metrics, out, traceback=tb)
+        if out is not None:
+            write_run(
+                result, config, robot=setup.robot, visualization=wd.visualization,
+                figures=figures, overwrite=overwrite, interrupts=interrupted,
+            )  # fmt: skip
+    if outcome != "completed":
+        _log.info("walk %s at t = %.3f s: %s", outcome, end, reason)
+    return result
 
-        viz.save_replay(Path(out_dir) / "replay.html")
-    log = collect_log(wd, context)
-    return log, wall
+
+def write_run(
+    result: WalkResult,
+    config,
+    *,
+    robot: RobotModel | None = None,
+    visualization=None,
+    figures: bool = True,
+    overwrite: bool = False,
+    interrupts: _Interrupts | None = None,
+) -> dict:
+    """Write result's results folder (result.out_dir); return {file name: Path}.
+
+    Always log.npz, summary.json (outcome, end time, reason, config, metrics) and
+    config.yaml (for a WalkConfig); traceback.txt for a failure; replay.html when given the
+    run's visualization; the figures (snapshots.png given the robot) when asked. overwrite:
+    first remove a previous run's files from the folder. A SIGINT counted by interrupts
+    while writing stops after the summary, which then says "interrupted".
+    """
+    from biped_drake import report
+
+    out = result.out_dir
+    if out is None:
+        raise ValueError("result.out_dir is None: no results folder to write")
+    stop = interrupts if interrupts is not None else _Interrupts()
+    before = stop.count  # SIGINTs that ended the simulation; a new one stops the writing
+    out.mkdir(parents=True, exist_ok=True)
+    if overwrite:
+        report.clear_results(out)
+    files = report.write_results(out, result.log, result.metrics, config, result.summary())
+    if result.traceback:
+        files["traceback.txt"] = out / "traceback.txt"
+        files["traceback.txt"].write_text(result.traceback)
+    steps = []
+    if visualization is not None:
+        steps.append(lambda: visualization.save_replay(out / "replay.html"))
+    if figures:
+        steps.append(lambda: report.write_figures(result.log, out, robot))
+    for write in steps:
+        if stop.count > before:
+            break
+        written = write()
+        for path in written if isinstance(written, list) else [written]:
+            files[Path(path).name] = Path(path)
+    if stop.count > before:
+        # Ctrl-C while writing: the figures (or the replay) are missing; say so.
+        ended = f"{result.outcome} at t = {result.end_time:.3f} s"
+        if result.outcome == "interrupted":
+            ended = f"was {result.reason}"
+        result.reason = f"interrupted while writing the results (the simulation {ended})"
+        result.outcome = "interrupted"
+        files.update(
+            report.write_results(out, result.log, result.metrics, config, result.summary())
+        )
+    result.files = files
+    return files
 
 
 def collect_log(wd: WalkingDiagram, root_context) -> dict:
@@ -408,6 +603,10 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     )
     support = debounce(contact, DEBOUNCE_SAMPLES)
     extra = {}
+    if "fall_signals" in logs:  # the FallMonitor's [tilt deg, COM height m, clearance m]
+        F = logs["fall_signals"].data().T
+        extra.update(tilt=F[:, 0], com_height=F[:, 1], body_clearance=F[:, 2])
+        extra["com_height_nominal"] = np.array(setup.z_c)
     if "dynamics_error" in logs:
         # [H, b relative error of the latest check, worst H, worst b so far] per sample
         extra["dynamics_error"] = logs["dynamics_error"].data().T
@@ -435,12 +634,15 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
 
 __all__ = [
     "DOUBLE",
+    "EXIT_STATUS",
     "LEFT",
     "RIGHT",
+    "WalkResult",
     "WalkingDiagram",
     "WalkingSetup",
     "build_walking_diagram",
     "make_setup",
     "run_walk",
     "standing_pose",
+    "write_run",
 ]

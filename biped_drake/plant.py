@@ -54,7 +54,26 @@ from biped_drake import contact
 from biped_drake._jit import kernel
 from biped_drake.terrain import Flat, Terrain
 
-__all__ = ["ImpulsePlant"]
+__all__ = [
+    "MAX_ANGULAR_SPEED",
+    "MAX_LINEAR_SPEED",
+    "ImpulsePlant",
+    "SimulationDiverged",
+    "likely_cause",
+    "torque_excess",
+]
+
+# Default speeds no robot of this size reaches (DESIGN "How a run ends"): a state beyond them
+# has diverged (explicit Euler's divergence grows geometrically, so it crosses them within a
+# few steps). The default walk peaks at 0.5 m/s and 5.6 rad/s, a tumbling fall (0.6 m/s at
+# 0.3 s/step) at 1.3 m/s and 13 rad/s; a motor shaft modelled as a joint may spin at a few
+# hundred rad/s. ImpulsePlant's max_linear_speed / max_angular_speed override them.
+MAX_LINEAR_SPEED = 100.0  # [m/s] of the base origin
+MAX_ANGULAR_SPEED = 2000.0  # [rad/s] of the base and of every joint
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulated state left the physical range (non-finite, or impossible speeds)."""
 
 
 def _positive_step(time_step) -> float:
@@ -99,6 +118,42 @@ def _euler_positions(x, v, h, out):  # pragma: no cover - compiled
     for i in range(3):
         for j in range(3):
             out[3 + 3 * i + j] = A[i, 0] * M[0, j] + A[i, 1] * M[1, j] + A[i, 2] * M[2, j]
+
+
+@kernel
+def _first_excess(v, max_linear, max_angular):  # pragma: no cover - compiled
+    """Return the first index of v = [v_B, omega_B, omega] beyond its bound (or nan), else -1."""
+    for i in range(v.shape[0]):
+        bound = max_linear if i < 3 else max_angular
+        if not abs(v[i]) <= bound:  # also true for nan
+            return i
+    return -1
+
+
+def torque_excess(tau, effort, names=None, factor: float = 10.0) -> str | None:
+    """Return a phrase naming a joint torque over factor x its effort limit (1e3 N m when the
+    model gives none), or None when every torque is in range; names: the joints' names."""
+    tau = np.asarray(tau, dtype=float)
+    if tau.size == 0:
+        return None
+    limit = np.asarray(effort, dtype=float)
+    limit = np.where(np.isfinite(limit) & (limit > 0.0), limit, 1e3)
+    ratio = np.abs(tau) / limit
+    k = int(np.argmax(np.where(np.isnan(ratio), np.inf, ratio)))
+    if ratio[k] <= factor:
+        return None
+    joint = repr(names[k]) if names is not None else str(k)
+    return f"joint torques too large (|tau| = {abs(tau[k]):.3g} N m on joint {joint})"
+
+
+def likely_cause(time_step: float, tau, effort, names=None) -> str:
+    """Return the likely cause of a diverging step, one phrase: torques, time step or contact."""
+    torque = torque_excess(tau, effort, names)
+    if torque is not None:
+        return torque
+    if time_step > 2.0**-9:
+        return f"time step {time_step:g} s too coarse for explicit Euler (the walk needs <= 2^-9 s)"
+    return "unstable contact or controller (torques and time step in range)"
 
 
 @kernel
@@ -159,6 +214,9 @@ class ImpulsePlant(LeafSystem):
     correction (`contact.penetration_bias`). stick_shortcut, active_set, max_active_set,
     max_iterations, interior_point (opt-in compiled fallback before Clarabel): see
     `contact.ImpulseSolver` (the active set's rigid groups are the robot's links).
+    max_linear_speed [m/s], max_angular_speed [rad/s]: a step whose base or joint speeds
+    exceed them (or are not finite) raises SimulationDiverged naming the time, the speed
+    and the likely cause (torques too large, time step too coarse); never garbage states.
     """
 
     def __init__(
@@ -177,8 +235,14 @@ class ImpulsePlant(LeafSystem):
         max_active_set: int = 3,
         max_iterations: int = 100,
         interior_point: bool = False,
+        max_linear_speed: float = MAX_LINEAR_SPEED,
+        max_angular_speed: float = MAX_ANGULAR_SPEED,
     ):
         super().__init__()
+        if not hasattr(robot, "dynamics_terms") or not hasattr(robot, "contact_links"):
+            raise TypeError(
+                f"robot must be a biped_drake.robot.RobotModel, got {type(robot).__name__}"
+            )
         h = _positive_step(time_step)
         terrain = Flat() if terrain is None else terrain
         if not isinstance(terrain, Terrain):
@@ -243,6 +307,15 @@ class ImpulsePlant(LeafSystem):
         self._slop = slop
         self._beta_h = beta / h
         self._zero_tau = np.zeros(N)
+        self._effort = np.asarray(robot.joint_effort, dtype=float).copy()
+        self.max_linear_speed = float(max_linear_speed)
+        self.max_angular_speed = float(max_angular_speed)
+        for name, bound in (
+            ("max_linear_speed", max_linear_speed),
+            ("max_angular_speed", max_angular_speed),
+        ):
+            if not (math.isfinite(float(bound)) and float(bound) > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {bound!r}")
         # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
         # active flags (mc), candidate contact points (3 mc) [m] and sole centers (3 nf) [m]
         # in W (the centers only when they are not an affine combination of the points,
@@ -398,14 +471,36 @@ class ImpulsePlant(LeafSystem):
             else:
                 v_next = v + np.linalg.solve(H, dfb)  # Eq 48 without contact
         except (RuntimeError, ValueError, np.linalg.LinAlgError) as err:
-            # solver failure; H (or the links' Delassus operator) not positive definite
+            # H (or the links' Delassus operator) not positive definite, or a solver failure:
+            # at speeds or torques out of range the state has diverged, else the solve failed
+            t = context.get_time()
+            fast = _first_excess(v, self.max_linear_speed, self.max_angular_speed) >= 0
+            if fast or torque_excess(tau, self._effort) is not None:
+                raise SimulationDiverged(
+                    f"ImpulsePlant: the state diverged at t = {t:.9g} s ({err}); likely cause: "
+                    f"{likely_cause(h, tau, self._effort, self.robot.joint_names)}"
+                ) from err
             raise RuntimeError(
-                f"ImpulsePlant: contact solve failed at t = {context.get_time():.9g} s: {err}"
+                f"ImpulsePlant: contact solve failed at t = {t:.9g} s: {err}"
             ) from err
 
+        i = _first_excess(v_next, self.max_linear_speed, self.max_angular_speed)
+        if i >= 0:
+            self._diverged(context.get_time() + h, v_next, i, tau)
         out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         _euler_positions(x, v, h, out)  # Eqs 45-47, 49 (Rodrigues, orthonormalized A_B)
         out[nx:] = v_next
+
+    def _diverged(self, t: float, v, i: int, tau) -> None:
+        """Raise SimulationDiverged for the speed v[i] beyond its bound at time t [s]."""
+        names = ["base v_x", "base v_y", "base v_z", "base w_x", "base w_y", "base w_z"]
+        name = names[i] if i < 6 else f"joint {self.robot.joint_names[i - 6]!r}"
+        unit, bound = ("m/s", self.max_linear_speed) if i < 3 else ("rad/s", self.max_angular_speed)
+        cause = likely_cause(self.time_step, tau, self._effort, self.robot.joint_names)
+        raise SimulationDiverged(
+            f"ImpulsePlant: the state diverged at t = {t:.9g} s: {name} speed {v[i]:.3g} {unit} "
+            f"(bound {bound:g}); likely cause: {cause}"
+        )
 
     def _contact(self, kin, H, v, dfb, idx, phi, n_W, p_WC):
         """Return (impulses (m,3) [N s] in W, v_+) of the active points idx (Eqs 65-71)."""

@@ -64,7 +64,7 @@ def precompile(duration: float = 2.0) -> float:
     up = np.tile([0.0, 0.0, 1.0], (low.size, 1))
     solver.solve(box.mass_matrix(x), J, up, v, dfb, None, box.contact_links[low], corners[low])
     # the walk itself (its logger output and figures are not needed)
-    log, _ = diagram.run_walk(WalkConfig(duration=duration))
+    diagram.run_walk(WalkConfig(duration=duration))
     return time.perf_counter() - start
 
 

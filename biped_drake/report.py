@@ -22,11 +22,21 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "FALL_CLEARANCE",
+    "FALL_HEIGHT_RATIO",
+    "FALL_TILT_DEG",
     "FIGURES",
+    "OUTCOMES",
     "PAPER",
     "SOLE_SIZE",
+    "RESULT_FILES",
     "check_log",
+    "clear_results",
+    "holds_results",
     "compute_metrics",
+    "fall_mask",
+    "fall_reason",
+    "fall_signals",
     "plot_com",
     "plot_forces",
     "plot_zmp",
@@ -34,6 +44,7 @@ __all__ = [
     "sole_corners",
     "summary_table",
     "support_polygon_points",
+    "tilt_deg",
     "touchdowns",
     "write_figures",
     "write_results",
@@ -41,8 +52,12 @@ __all__ = [
 ]
 
 SOLE_SIZE = (0.2, 0.1)  # [m] sole depth (x) x width (y) of the paper's foot, Table 2
-FALL_HEIGHT_RATIO = 0.6  # fell: COM z below this fraction of its initial height
-FALL_TILT_DEG = 45.0  # fell: base z axis tilted more than this from the world z axis [deg]
+# The one definition of a fall (DESIGN "How a run ends"), used by the run's FallMonitor, the
+# metrics and the sweeps: any of these three.
+FALL_TILT_DEG = 30.0  # base z axis tilted more than this from the world z axis [deg]
+FALL_HEIGHT_RATIO = 0.7  # COM height above the ground below this fraction of its nominal
+FALL_CLEARANCE = 0.0  # [m] a link other than a foot at or below this height: touches ground
+OUTCOMES = ("completed", "fell", "stopped", "interrupted")
 PAPER = {"mean_speed": 0.25, "step_period_mean": 0.5, "double_support_mean": 0.05}  # Sim. res.
 FIGURES = ("zmp.png", "com.png", "forces.png")
 
@@ -71,10 +86,8 @@ def check_log(log) -> dict:
         raise ValueError(f"log is missing keys {missing}")
     out = {k: np.asarray(log[k]) for k in log.keys()}
     T = out["t"].shape[0] if out["t"].ndim == 1 else -1
-    if T < 2:
-        raise ValueError(
-            f"log['t'] must be 1-D with at least 2 samples, got shape {out['t'].shape}"
-        )
+    if T < 1:
+        raise ValueError(f"log['t'] must be 1-D with at least 1 sample, got shape {out['t'].shape}")
     for key, tail in _REQUIRED.items():
         a = out[key]
         if a.ndim != 1 + len(tail) or a.shape[0] != T:
@@ -222,10 +235,59 @@ def _stats(a) -> dict:
     return {"mean": a.mean(), "std": a.std(), "min": a.min(), "max": a.max()}
 
 
-def _tilt_deg(x) -> np.ndarray:
+def tilt_deg(x) -> np.ndarray:
     """Return the angle [deg] between the base z axis (A_B column 3) and the world z axis."""
-    A22 = np.asarray(x)[:, 3 + 8]  # A_B row-major at x[3:12]; element (2, 2)
+    A22 = np.asarray(x, dtype=float)[..., 3 + 8]  # A_B row-major at x[3:12]; element (2, 2)
     return np.degrees(np.arccos(np.clip(A22, -1.0, 1.0)))
+
+
+def fall_mask(tilt, com_height, clearance, nominal_height) -> np.ndarray:
+    """Return True where the robot has fallen (DESIGN "How a run ends"), elementwise.
+
+    tilt [deg] of the base z axis from the world z axis; com_height [m] of the COM above the
+    ground below it; clearance [m] of the lowest non-foot link above the ground (inf: not
+    known); nominal_height [m] the walk's nominal COM height. Fallen: tilt over
+    FALL_TILT_DEG, COM below FALL_HEIGHT_RATIO of nominal, or a non-foot link touching.
+    """
+    tilt, com_height, clearance = (
+        np.asarray(a, dtype=float) for a in (tilt, com_height, clearance)
+    )
+    return (
+        (tilt > FALL_TILT_DEG)
+        | (com_height < FALL_HEIGHT_RATIO * float(nominal_height))
+        | (clearance <= FALL_CLEARANCE)
+    )
+
+
+def fall_reason(tilt, com_height, clearance, nominal_height, link: str = "") -> str | None:
+    """Return why the robot has fallen at one sample (one line), or None if it has not."""
+    if tilt > FALL_TILT_DEG:
+        return f"body tilt {tilt:.1f} deg > {FALL_TILT_DEG:g} deg"
+    if com_height < FALL_HEIGHT_RATIO * nominal_height:
+        return (
+            f"COM height {com_height:.3f} m < {FALL_HEIGHT_RATIO:.0%} of nominal "
+            f"{nominal_height:.3f} m"
+        )
+    if clearance <= FALL_CLEARANCE:
+        what = f"link {link!r}" if link else "a link other than a foot"
+        return f"{what} touches the ground"
+    return None
+
+
+def fall_signals(L) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Return (tilt [deg], COM height [m], non-foot clearance [m], nominal COM height [m]).
+
+    From the log's FallMonitor keys (tilt, com_height, body_clearance, com_height_nominal)
+    where present; otherwise tilt from x, the COM height above z = 0, clearance unknown (inf)
+    and the initial COM height as nominal.
+    """
+    T = L["t"].shape[0]
+    tilt = L["tilt"] if "tilt" in L else tilt_deg(L["x"])
+    height = L["com_height"] if "com_height" in L else L["com"][:, 2]
+    clearance = L["body_clearance"] if "body_clearance" in L else np.full(T, np.inf)
+    nominal = L.get("com_height_nominal")
+    nominal = float(nominal) if nominal is not None else float(L["com"][0, 2])
+    return np.asarray(tilt, float), np.asarray(height, float), np.asarray(clearance, float), nominal
 
 
 def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0, size=SOLE_SIZE):
@@ -247,8 +309,9 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
       com_rms_error [m]: RMS over the window of the horizontal (x, y) COM error |com - com_ref|;
         com_rms_error_x, com_rms_error_y [m] per axis;
       lateral_drift [m]: mean COM y over the window minus the initial COM y (signed, + left);
-      fell: COM z below 60 % of its initial value or base tilt above 45 deg at some sample;
-        fall_time [s] (first such sample, None if not fell); max_tilt_deg; min_com_height [m];
+      fell: `fall_mask` at some sample (tilt > 30 deg, COM below 70 % of nominal, a non-foot
+        link touching the ground); fall_time [s] (first such sample, None if not fell);
+        max_tilt_deg; min_com_height [m] (above the ground; `fall_signals`);
       dynamics_error_H, dynamics_error_b (only when the log has "dynamics_error", the
         walking diagram's DynamicsVerifier output): the worst relative errors of the
         Newton-Euler H and b against MultibodyPlant at the simulated states;
@@ -262,7 +325,8 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     win = slice(i0, None)
     m: dict = {"duration": duration, "window": float(t[-1] - t[i0])}
     m["distance"] = float(com[-1, 0] - com[0, 0])
-    m["mean_speed"] = float((com[-1, 0] - com[i0, 0]) / (t[-1] - t[i0]))
+    span = float(t[-1] - t[i0])
+    m["mean_speed"] = float((com[-1, 0] - com[i0, 0]) / span) if span > 0.0 else None
 
     # Gait events count from the first lift-off (support 1 or 2): the initial landing on
     # the ground and the standing double support before walking are not steps.
@@ -292,12 +356,13 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     m["com_rms_error_y"] = float(np.sqrt(np.mean(e[:, 1] ** 2)))
     m["lateral_drift"] = float(np.mean(com[win, 1]) - com[0, 1])
 
-    tilt = _tilt_deg(L["x"])
-    fallen = (com[:, 2] < FALL_HEIGHT_RATIO * com[0, 2]) | (tilt > FALL_TILT_DEG)
+    tilt, height, clearance, nominal = fall_signals(L)
+    fallen = fall_mask(tilt, height, clearance, nominal)
     m["fell"] = bool(np.any(fallen))
     m["fall_time"] = float(t[np.argmax(fallen)]) if m["fell"] else None
     m["max_tilt_deg"] = float(tilt.max())
-    m["min_com_height"] = float(com[:, 2].min())
+    m["min_com_height"] = float(height.min())
+    m["nominal_com_height"] = nominal
     dyn = L.get("dynamics_error")
     if dyn is not None and dyn.ndim == 2 and dyn.shape[1] == 4:
         # the DynamicsVerifier's worst relative errors of H and b vs MultibodyPlant
@@ -341,14 +406,23 @@ def _fmt(v, spec: str) -> str:
     return "-" if v is None else format(v, spec)
 
 
-def summary_table(metrics: dict, config=None) -> str:
-    """Return a text table of the main metrics beside the paper's values (and the command)."""
+def summary_table(metrics: dict, config=None, outcome: dict | None = None) -> str:
+    """Return a text table of the main metrics beside the paper's values (and the command).
+
+    outcome: the run's {"outcome", "end_time", "reason"} (`write_results`), shown first.
+    """
     m = metrics
+    o = outcome or {}
     g = getattr(config, "gait", None)
     sp = m.get("step_period_mean")
     sd = m.get("step_period_std")
     period = "-" if sp is None else f"{sp:.3f} ± {sd:.3f}"
+    kind = o.get("outcome") or ("fell" if m.get("fell") else "completed")
+    end = o.get("end_time")
+    if end is not None and kind != "completed":
+        kind = f"{kind} at t = {end:.3f} s"
     rows = [
+        ("outcome", kind, "completed", "completed"),
         ("simulated time [s]", _fmt(m.get("duration"), ".2f"), "-", "-"),
         ("distance walked [m]", _fmt(m.get("distance"), ".3f"), "-", "-"),
         (
@@ -373,7 +447,13 @@ def summary_table(metrics: dict, config=None) -> str:
         ("min ZMP margin [m]", _fmt(m.get("zmp_margin_min"), ".4f"), "-", "> 0 (Fig. 8)"),
         ("COM RMS error (x, y) [m]", _fmt(m.get("com_rms_error"), ".4f"), "-", "-> 0 (Fig. 9)"),
         ("lateral drift [m]", _fmt(m.get("lateral_drift"), "+.3f"), "0", "-"),
-        ("fell", "yes" if m.get("fell") else "no", "no", "no"),
+        ("max body tilt [deg]", _fmt(m.get("max_tilt_deg"), ".1f"), f"< {FALL_TILT_DEG:g}", "-"),
+        (
+            "min COM height [m]",
+            _fmt(m.get("min_com_height"), ".3f"),
+            f"> {FALL_HEIGHT_RATIO:g} x {_fmt(m.get('nominal_com_height'), '.3f')}",
+            "-",
+        ),
         (
             "H, b vs MultibodyPlant (rel.)",
             f"{_fmt(m.get('dynamics_error_H'), '.1e')}, {_fmt(m.get('dynamics_error_b'), '.1e')}",
@@ -393,7 +473,10 @@ def summary_table(metrics: dict, config=None) -> str:
         )
 
     rule = "-" * len(line(head))
-    return "\n".join([line(head), rule, *(line(r) for r in rows)])
+    lines = [line(head), rule, *(line(r) for r in rows)]
+    if o.get("reason"):
+        lines.append(f"reason: {o['reason']}")
+    return "\n".join(lines)
 
 
 # --- results folder -----------------------------------------------------------------------------
@@ -410,14 +493,61 @@ def _config_dict(config):
     raise TypeError(f"config must be a dataclass, a mapping or None, got {type(config).__name__}")
 
 
-def write_results(out_dir, log, metrics: dict, config=None) -> dict:
-    """Write log.npz, summary.json (and config.yaml for a WalkConfig); return {name: Path}."""
+RESULT_FILES = (
+    "log.npz",
+    "summary.json",
+    "config.yaml",
+    "replay.html",
+    "traceback.txt",
+    *FIGURES,
+    "snapshots.png",
+)  # what a walking run writes into its results folder (and `--overwrite` clears)
+
+
+def holds_results(out_dir) -> bool:
+    """Return True if the folder holds a walking run's results (a summary.json or log.npz)."""
+    out = Path(out_dir)
+    return (out / "summary.json").exists() or (out / "log.npz").exists()
+
+
+def clear_results(out_dir) -> list[Path]:
+    """Delete a previous run's RESULT_FILES from the folder; return the paths removed."""
+    removed = []
+    for name in RESULT_FILES:
+        path = Path(out_dir) / name
+        if path.is_file() or path.is_symlink():
+            path.unlink()
+            removed.append(path)
+    return removed
+
+
+def write_results(out_dir, log, metrics: dict, config=None, outcome: dict | None = None) -> dict:
+    """Write log.npz, summary.json (and config.yaml for a WalkConfig); return {name: Path}.
+
+    outcome: {"outcome": one of OUTCOMES, "end_time": [s], "reason": str or None}, written
+    at the top of summary.json (DESIGN "How a run ends"); default: completed or fell from
+    the metrics, at the log's last sample.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     L = check_log(log)
+    if outcome is None:
+        outcome = {
+            "outcome": "fell" if metrics.get("fell") else "completed",
+            "end_time": float(L["t"][-1]),
+            "reason": None,
+        }
+    if outcome.get("outcome") not in OUTCOMES:
+        raise ValueError(f"outcome must be one of {OUTCOMES}, got {outcome.get('outcome')!r}")
     paths = {"log.npz": out / "log.npz", "summary.json": out / "summary.json"}
     np.savez_compressed(paths["log.npz"], **L)
-    summary = {"config": _config_dict(config), "metrics": _plain(metrics)}
+    summary = {
+        "outcome": outcome["outcome"],
+        "end_time": _plain(outcome.get("end_time")),
+        "reason": outcome.get("reason"),
+        "config": _config_dict(config),
+        "metrics": _plain(metrics),
+    }
     paths["summary.json"].write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
     if type(config).__name__ == "WalkConfig":  # echo, re-runnable with --config
         from biped_drake.config import dump_config  # pydrake import only when needed

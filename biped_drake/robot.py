@@ -12,11 +12,13 @@ from it. Conversion between the paper's coordinates and Drake's lives here, in o
 from __future__ import annotations
 
 import logging
+import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Box, SceneGraph, Sphere
+from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -95,6 +97,21 @@ def _rotation_from_quat(q: np.ndarray) -> np.ndarray:
     )
 
 
+def _drake_reason(err: Exception) -> str:
+    """Return the first line of a Drake error without its source-file location prefix."""
+    text = str(err).strip()
+    first = text.splitlines()[0] if text else type(err).__name__
+    first = re.sub(r"Failure at \S+ in \S+\(\): ", "", first)  # C++ file:line in function
+    return re.sub(r"^\S+:(\d+): error: ", r"line \1: ", first)  # "file.urdf:7: error: "
+
+
+def _gravity(gravity) -> np.ndarray:
+    """Return gravity [m/s^2] (3,) in W (default (0, 0, -9.81)), or raise ValueError."""
+    if gravity is None:
+        return GRAVITY_W
+    return _vector("gravity", gravity, 3)
+
+
 def _vector(name: str, value, size: int) -> np.ndarray:
     """Return value as a finite float vector of the given size, or raise ValueError."""
     arr = np.asarray(value, dtype=float)
@@ -126,10 +143,23 @@ class RobotModel:
     # ------------------------------------------------------------------ construction
     @classmethod
     def from_file(cls, path) -> RobotModel:
-        """Parse a model file into a MultibodyPlant and extract its tree; raises on bad models."""
+        """Parse a model file into a MultibodyPlant and extract its tree; raises on bad models.
+
+        A missing file raises FileNotFoundError, a folder IsADirectoryError, an empty,
+        unreadable or malformed file (or one that is not a single floating tree of revolute
+        joints with positive masses) ValueError; each message names the file and the cause.
+        """
         path = Path(path)
+        if path.is_dir():
+            raise IsADirectoryError(f"model file {path} is a directory, not a URDF/SDFormat file")
         if not path.is_file():
             raise FileNotFoundError(f"model file not found: {path}")
+        try:
+            text = path.read_bytes()
+        except OSError as err:
+            raise ValueError(f"cannot read model file {path}: {err.strerror or err}") from err
+        if not text.strip():
+            raise ValueError(f"model file {path} is empty")
         plant = MultibodyPlant(0.0)
         scene_graph = SceneGraph()
         plant.RegisterAsSourceForSceneGraph(scene_graph)
@@ -139,8 +169,7 @@ class RobotModel:
             parser.AddModels(str(path))
             plant.Finalize()
         except RuntimeError as err:  # Drake's parser reports through RuntimeError
-            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-            raise ValueError(f"cannot load model file {path}: {first}") from err
+            raise ValueError(f"cannot load model file {path}: {_drake_reason(err)}") from err
         return cls(plant, scene_graph, str(path))
 
     def _extract(self, scene_graph: SceneGraph) -> None:
@@ -336,6 +365,44 @@ class RobotModel:
         self.contact_p_L = np.array(points, dtype=float).reshape(-1, 3)
         self.contact_radius = np.array(radii, dtype=float)
         self.feet = feet
+        self._extract_probes(inspector, order, {foot.link for foot in feet})
+
+    def _extract_probes(self, inspector, order, foot_links) -> None:
+        """Body probes: spheres covering every non-foot link's geometry (fall detection).
+
+        From the visual and collision shapes of each link that is not a foot: a sphere is
+        itself, a box its 8 vertices (radius 0), a cylinder or capsule a sphere of its radius
+        at each end-cap center (it covers the cap's rim: the lowest point of the shape lies
+        in one of them). Other shapes (meshes) are not probed.
+        """
+        links, centers, radii = [], [], []
+        plant = self.plant
+        for i, (body, _, _) in enumerate(order):
+            if i in foot_links:
+                continue
+            gids = list(plant.GetVisualGeometriesForBody(body))
+            gids += list(plant.GetCollisionGeometriesForBody(body))
+            for gid in gids:
+                shape = inspector.GetShape(gid)
+                X_LG = inspector.GetPoseInFrame(gid)
+                R_LG, p_LG = X_LG.rotation().matrix(), np.asarray(X_LG.translation())
+                if isinstance(shape, Sphere):
+                    pts, r = [p_LG], shape.radius()
+                elif isinstance(shape, Box):
+                    half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+                    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+                    pts, r = list(p_LG + (signs * half) @ R_LG.T), 0.0
+                elif isinstance(shape, (Cylinder, Capsule)):
+                    half_z = 0.5 * shape.length() * R_LG[:, 2]
+                    pts, r = [p_LG - half_z, p_LG + half_z], shape.radius()
+                else:
+                    continue
+                links += [i] * len(pts)
+                centers += pts
+                radii += [r] * len(pts)
+        self.probe_links = np.array(links, dtype=int)
+        self.probe_p_L = np.array(centers, dtype=float).reshape(-1, 3)
+        self.probe_radius = np.array(radii, dtype=float)
 
     @staticmethod
     def _sole(name, link, R_WL, R_LG, p_LG, half) -> Foot:
@@ -486,10 +553,12 @@ class RobotModel:
 
     def bias(self, x, v, kin: Kinematics | None = None, gravity=None) -> np.ndarray:
         """Return b = C(x, v) v + g(x) (6+N,) [N, N m]; gravity [m/s^2] default (0, 0, -9.81)."""
-        if kin is None:
+        if kin is None:  # the public call: validate (the hot path passes kin)
             kin = self.kinematics(self.check_x(x))
             v = self.check_v(v)
-        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
+            g = _gravity(gravity)
+        else:
+            g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
         v = np.asarray(v, float)
         memo = self._memo
         if memo["kin"] is kin:
@@ -505,16 +574,14 @@ class RobotModel:
     def gravity(self, x, gravity=None) -> np.ndarray:
         """Return the generalized gravity force g(x) (6+N,) [N, N m] (as in H vdot + C v + g)."""
         kin = self.kinematics(self.check_x(x))
-        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
-        return dynamics.rnea(kin, np.zeros(self.num_velocities), None, g)
+        return dynamics.rnea(kin, np.zeros(self.num_velocities), None, _gravity(gravity))
 
     def inverse_dynamics(self, x, v, vdot, gravity=None) -> np.ndarray:
         """Return u = H vdot + C v + g + D omega (6+N,): [f_B, n_B about Bo (W), tau]."""
         kin = self.kinematics(self.check_x(x))
         v = self.check_v(v)
         vdot = self.check_v(vdot, "vdot")
-        g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
-        u = dynamics.rnea(kin, v, vdot, g)
+        u = dynamics.rnea(kin, v, vdot, _gravity(gravity))
         u[6:] += self.tree.damping * v[6:]  # Eq 62: viscous joint damping
         return u
 
@@ -526,6 +593,22 @@ class RobotModel:
         """Return the candidate contact points (box vertices, sphere centers) in W (m,3) [m]."""
         R = kin.R_WL[self.contact_links]
         return kin.p_WL[self.contact_links] + np.einsum("mij,mj->mi", R, self.contact_p_L)
+
+    def body_clearance(self, kin: Kinematics, terrain=None) -> tuple[float, str]:
+        """Return (clearance [m], link name): the lowest body probe's height above the ground.
+
+        Over the non-foot links' probe spheres (`_extract_probes`): min of the terrain's
+        signed distance phi of each sphere center minus its radius (terrain: a
+        `biped_drake.terrain.Terrain`, default flat ground z = 0); (inf, "") without probes.
+        """
+        if self.probe_links.size == 0:
+            return math.inf, ""
+        R = kin.R_WL[self.probe_links]
+        p = kin.p_WL[self.probe_links] + np.einsum("mij,mj->mi", R, self.probe_p_L)
+        phi = p[:, 2] if terrain is None else terrain.phi(p)
+        gap = phi - self.probe_radius
+        j = int(np.argmin(gap))
+        return float(gap[j]), self.link_names[self.probe_links[j]]
 
     def com(self, x, kin: Kinematics | None = None) -> np.ndarray:
         """Return p_WCm (3,) [m], the center of mass in W."""
@@ -546,15 +629,19 @@ class RobotModel:
 
     # ------------------------------------------------------------------ Drake conversion
     def to_drake(self, x, v=None):
-        """Return (q, v) of the MultibodyPlant for paper (x, v); v may be None."""
-        x = np.asarray(x, dtype=float)
+        """Return (q, v) of the MultibodyPlant for paper (x, v); v may be None.
+
+        Raises ValueError if x is not a valid configuration (A_B not a rotation) or v has
+        the wrong size or non-finite entries.
+        """
+        x = self.check_x(x)
         q = np.empty(self.plant.num_positions())
         q[self._q_quat] = _quat_from_rotation(x[3:12].reshape(3, 3))
         q[self._q_pos] = x[0:3]
         q[self._q_joint] = x[12:]
         if v is None:
             return q, None
-        v = np.asarray(v, dtype=float)
+        v = self.check_v(v)
         return q, v[self.drake_to_paper_velocity]
 
     def from_drake(self, q, v=None):

@@ -22,7 +22,6 @@ import time
 
 from biped_drake import diagram
 from biped_drake.config import ConfigError, WalkConfig
-from biped_drake.report import compute_metrics
 from biped_drake.scripting import ScriptParser, nonnegative, positive
 
 PLANTS = ("impulse", "drake")
@@ -78,8 +77,7 @@ def main(argv=None) -> int:
     print(f"{'plant':8s} {'v [m/s]':>8s} {'T [s]':>6s}  {'speed':>7s} {'COM RMS':>8s}"
           f" {'ZMP min':>8s} {'drift':>7s}  result")  # fmt: skip
     for config in configs:
-        log, wall = diagram.run_walk(config)
-        m = compute_metrics(log, wall)
+        m = diagram.run_walk(config).metrics
         failed = acceptance(m, config.gait.velocity)
         passed += not failed
         if m["zmp_margin_min"] is not None:

@@ -155,19 +155,21 @@ def test_com_rms_error_and_lateral_drift():
 
 
 def test_no_fall_and_fall_by_height():
-    """Upright at constant height: not fallen; COM below 60 % of its start at t = 6: fell at 6."""
+    """Upright at constant height: not fallen; COM below 70 % of its start at t = 6: fell at 6."""
     log = synthetic_log()
     mtr = report.compute_metrics(log)
     assert mtr["fell"] is False and mtr["fall_time"] is None
     assert mtr["max_tilt_deg"] == 0.0 and mtr["min_com_height"] == Z0
-    log["com"][log["t"] >= 6.0, 2] = 0.59 * Z0
+    log["com"][log["t"] >= 6.0, 2] = 0.71 * Z0  # above the threshold: not a fall
+    assert report.compute_metrics(log)["fell"] is False
+    log["com"][log["t"] >= 6.0, 2] = 0.69 * Z0
     mtr = report.compute_metrics(log)
     assert mtr["fell"] is True and mtr["fall_time"] == 6.0
 
 
 def test_fall_by_tilt():
-    """A base tilted 50 deg about x from t = 7 s counts as a fall at 7 s; 40 deg does not."""
-    for angle, fell in ((40.0, False), (50.0, True)):
+    """A base tilted 31 deg about x from t = 7 s counts as a fall at 7 s; 29 deg does not."""
+    for angle, fell in ((29.0, False), (31.0, True)):
         log = synthetic_log()
         late = log["t"] >= 7.0
         log["x"][late, 3:12] = rot_x(math.radians(angle)).ravel()
@@ -390,8 +392,79 @@ def test_summary_table_shows_measured_command_and_paper_values():
     ds = next(line for line in lines if line.startswith("double support"))
     assert ds.split()[-3:] == ["0.062", "0.050", "0.05"]
     assert "real-time factor" in text and "2.50" in text
-    assert next(line for line in lines if line.startswith("fell")).split()[1] == "no"
+    assert next(line for line in lines if line.startswith("outcome")).split()[1] == "completed"
+    assert next(line for line in lines if line.startswith("max body tilt")).split()[4] == "0.0"
     assert len({len(line) for line in lines}) <= 2  # aligned columns (rule may differ)
+
+
+def test_fall_definition_has_three_criteria():
+    """fall_mask: tilt over 30 deg, COM under 70 % of nominal, or a non-foot link touching."""
+    nominal = 0.46
+    tilt = np.array([0.0, 30.0, 30.5, 0.0, 0.0, 0.0, 0.0])
+    height = np.array([0.46, 0.46, 0.46, 0.7 * 0.46 + 1e-9, 0.7 * 0.46 - 1e-9, 0.46, 0.46])
+    clearance = np.array([0.01, 0.01, 0.01, 0.01, 0.01, 1e-9, 0.0])
+    mask = report.fall_mask(tilt, height, clearance, nominal)
+    np.testing.assert_array_equal(mask, [False, False, True, False, True, False, True])
+    assert report.fall_reason(0.0, 0.46, 0.01, nominal) is None
+    assert "tilt 30.5 deg > 30 deg" in report.fall_reason(30.5, 0.46, 0.01, nominal)
+    assert "COM height" in report.fall_reason(0.0, 0.3, 0.01, nominal)
+    assert "'r_shin' touches" in report.fall_reason(0.0, 0.46, -0.01, nominal, "r_shin")
+
+
+def test_fall_from_logged_monitor_signals():
+    """With the FallMonitor's signals in the log, the metrics use them (clearance included)."""
+    log = synthetic_log()
+    T = log["t"].size
+    log["tilt"] = np.zeros(T)
+    log["com_height"] = np.full(T, Z0)
+    log["body_clearance"] = np.where(log["t"] >= 5.0, -0.002, 0.02)
+    log["com_height_nominal"] = np.array(Z0)
+    mtr = report.compute_metrics(log)
+    assert mtr["fell"] is True and mtr["fall_time"] == 5.0
+    assert mtr["nominal_com_height"] == Z0
+
+
+def test_metrics_of_a_one_sample_log():
+    """A run that stopped at its first sample still has metrics (None where undefined)."""
+    log = {k: v[:1] for k, v in synthetic_log().items()}
+    mtr = report.compute_metrics(log, 0.01)
+    assert mtr["duration"] == 0.0 and mtr["mean_speed"] is None and mtr["steps"] == 0
+    assert mtr["fell"] is False
+
+
+def test_write_results_records_the_outcome(tmp_path):
+    """summary.json starts with outcome, end_time and reason; a bad outcome is refused."""
+    log = synthetic_log(duration=2.0)
+    outcome = {"outcome": "stopped", "end_time": 1.5, "reason": "RuntimeError: solve failed"}
+    paths = report.write_results(tmp_path, log, report.compute_metrics(log), None, outcome)
+    summary = json.loads(paths["summary.json"].read_text())
+    assert list(summary)[:3] == ["outcome", "end_time", "reason"]
+    assert (summary["outcome"], summary["end_time"]) == ("stopped", 1.5)
+    assert summary["reason"] == "RuntimeError: solve failed"
+    with pytest.raises(ValueError, match="outcome must be one of"):
+        report.write_results(tmp_path, log, {}, None, {"outcome": "crashed", "end_time": 1.0})
+
+
+def test_clear_results_removes_a_previous_runs_files_only(tmp_path):
+    """clear_results deletes the run's files (figures too) and leaves other files alone."""
+    for name in ("log.npz", "summary.json", "zmp.png", "replay.html", "notes.txt"):
+        (tmp_path / name).write_text("x")
+    assert report.holds_results(tmp_path)
+    removed = {p.name for p in report.clear_results(tmp_path)}
+    assert removed == {"log.npz", "summary.json", "zmp.png", "replay.html"}
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+    assert not report.holds_results(tmp_path)
+
+
+def test_summary_table_shows_outcome_and_reason():
+    """The table's first row is the outcome with its time; the reason follows the table."""
+    mtr = report.compute_metrics(synthetic_log(), wall_time=4.0)
+    text = report.summary_table(
+        mtr, None, {"outcome": "fell", "end_time": 3.25, "reason": "body tilt 31.0 deg"}
+    )
+    lines = text.splitlines()
+    assert lines[2].split()[:5] == ["outcome", "fell", "at", "t", "="]
+    assert "3.250 s" in lines[2] and lines[-1] == "reason: body tilt 31.0 deg"
 
 
 def test_summary_table_without_steps_or_config():
@@ -423,7 +496,8 @@ def test_write_results_with_dict_config_and_nan(tmp_path):
     paths = report.write_results(tmp_path, synthetic_log(2.0), {"x": float("nan")}, {"a": 1})
     assert "config.yaml" not in paths
     summary = json.loads(paths["summary.json"].read_text())
-    assert summary == {"config": {"a": 1}, "metrics": {"x": None}}
+    assert summary["config"] == {"a": 1} and summary["metrics"] == {"x": None}
+    assert summary["outcome"] == "completed" and summary["end_time"] == 2.0
 
 
 def assert_png(path):

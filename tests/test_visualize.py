@@ -406,10 +406,10 @@ def test_walking_diagram_replay_and_same_motion(tmp_path):
         pytest.skip(
             "diagram.py does not wire biped_drake.visualize yet (WalkingDiagram.visualization)"
         )
-    log, _ = run_walk(config, out_dir=tmp_path, wd=wd)
+    log = run_walk(config, out_dir=tmp_path, wd=wd, figures=False).log
     replay = tmp_path / "replay.html"
     assert replay.is_file() and replay.stat().st_size > 100_000
-    plain, _ = run_walk(config, wd=build_walking_diagram(config))
+    plain = run_walk(config, wd=build_walking_diagram(config)).log
     # Tolerance 0: the visualization only publishes (see test_visualization_does_not_change...).
     np.testing.assert_array_equal(log["x"], plain["x"])
     np.testing.assert_array_equal(log["wrench_right"], plain["wrench_right"])

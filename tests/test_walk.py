@@ -9,7 +9,6 @@ import pytest
 
 from biped_drake.config import WalkConfig
 from biped_drake.diagram import build_walking_diagram, run_walk
-from biped_drake.report import compute_metrics
 
 PLANTS = ["impulse", "drake"]  # the paper's simulator and MultibodyPlant (SAP), issue 6
 
@@ -22,8 +21,9 @@ def walk(duration, velocity=0.25, step_period=0.5, plant="impulse"):
     config.gait.step_period = step_period
     config.validate()
     wd = build_walking_diagram(config)
-    log, wall = run_walk(config, wd=wd)
-    return wd, log, compute_metrics(log, wall)
+    result = run_walk(config, wd=wd)
+    assert result.outcome == "completed", result.reason
+    return wd, result.log, result.metrics
 
 
 @pytest.fixture(scope="module", params=PLANTS)
@@ -36,12 +36,13 @@ def test_verifier_in_the_walking_diagram():
     config = WalkConfig(duration=0.05, verify_every=16)
     wd = build_walking_diagram(config)
     assert wd.verifier is not None and wd.verifier.period == 16 * config.time_step
-    log, wall = run_walk(config, wd=wd)
+    result = run_walk(config, wd=wd)
+    log = result.log
     dyn = log["dynamics_error"]
     assert dyn.shape == (log["t"].shape[0], 4)
     # checks at t = 0, 16 h, 32 h, 48 h: the last sample holds the worst errors so far
     assert 0.0 < dyn[-1, 2] < 1e-12 and 0.0 < dyn[-1, 3] < 1e-12, dyn[-1]
-    m = compute_metrics(log, wall)
+    m = result.metrics
     assert m["dynamics_error_H"] == dyn[:, 2].max()
     assert build_walking_diagram(WalkConfig(verify_every=0)).verifier is None
 
@@ -59,8 +60,7 @@ def test_interior_point_option_reaches_the_plant():
         config.contact.interior_point = flag
         wd = build_walking_diagram(config)
         assert wd.plant._solver.interior_point is flag
-        log, _ = run_walk(config, wd=wd)
-        assert not compute_metrics(log)["fell"]
+        assert run_walk(config, wd=wd).outcome == "completed"
         counts[flag] = wd.plant.solver_stats()
     assert counts[False]["interior_point"] == 0 and counts[False]["clarabel"] > 0
     assert counts[True]["interior_point"] > 0

@@ -49,21 +49,33 @@ def fake_log(duration=2.0, fall_at=None):
 
 
 class FakeRun:
-    """Stand-in for biped_drake.diagram.run_walk recording its call; returns (log, wall time)."""
+    """Stand-in for biped_drake.diagram.run_walk recording its call; returns a WalkResult.
+
+    It writes the results folder as run_walk does (`diagram.write_run`, no replay).
+    """
 
     def __init__(self, fall_at=None, error=None):
         self.fall_at = fall_at
         self.error = error
         self.calls = []
 
-    def __call__(self, config, out_dir, progress=None):
+    def __call__(self, config, out_dir, progress=None, robot=None, figures=True, overwrite=False):
+        from biped_drake import diagram
+
         self.calls.append((config, Path(out_dir)))
-        assert Path(out_dir).is_dir()  # the folder exists before the run (replay.html etc.)
         if self.error is not None:
             raise self.error
         for k in range(1, 11):
             progress(0.1 * k * config.duration, 0.05 * k)
-        return fake_log(config.duration, self.fall_at), 0.5
+        log = fake_log(config.duration, self.fall_at)
+        metrics = report.compute_metrics(log, 0.5)
+        if metrics["fell"]:
+            outcome, end, reason = "fell", metrics["fall_time"], "COM height 0.100 m < 70 %"
+        else:
+            outcome, end, reason = "completed", float(log["t"][-1]), None
+        result = diagram.WalkResult(outcome, end, reason, log, 0.5, metrics, Path(out_dir))
+        diagram.write_run(result, config, robot=robot, figures=figures, overwrite=overwrite)
+        return result
 
 
 def never_run(config, out_dir, progress=None):
@@ -223,6 +235,7 @@ def test_successful_run_writes_results_and_prints_table(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["config"]["gait"]["velocity"] == 0.2
     assert summary["metrics"]["wall_time"] == 0.5 and summary["metrics"]["fell"] is False
+    assert summary["outcome"] == "completed" and summary["end_time"] == 2.0
     assert summary["metrics"]["real_time_factor"] == pytest.approx(4.0)  # 2 s / 0.5 s
     assert "mean speed" in captured.out and f"results: {out}" in captured.out
     assert "[walk] t =" in captured.err and "real-time factor" in captured.err
@@ -243,8 +256,9 @@ def test_fall_exits_1_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 1
     fell = [line for line in err.splitlines() if "fell" in line]
-    assert fell == ["walk: the robot fell at t = 1.25 s"]
-    assert (tmp_path / "r" / "summary.json").is_file()  # results are still written
+    assert fell == ["walk: the robot fell at t = 1.250 s: COM height 0.100 m < 70 %"]
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())  # still written
+    assert summary["outcome"] == "fell" and summary["end_time"] == 1.25
 
 
 def test_config_error_from_the_run_exits_2(tmp_path, capsys):
@@ -254,14 +268,18 @@ def test_config_error_from_the_run_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 2
     assert err.strip().splitlines()[-1] == (
-        "walk: error: argument --plant: plant: 'drake' is not available yet"
+        "walk: error: argument --plant: cannot set up the walk: plant: 'drake' is not "
+        "available yet"
     )
 
 
-def test_interrupt_exits_130(tmp_path, capsys):
-    """Ctrl-C during the run exits 130 with a message, no traceback."""
-    status = cli.walk_main(["--out", str(tmp_path)], run_walk=FakeRun(error=KeyboardInterrupt()))
-    assert status == 130 and "interrupted" in capsys.readouterr().err
+def test_interrupt_during_start_up_exits_130(tmp_path, capsys):
+    """Ctrl-C before the simulation starts exits 130 with one line, and writes no folder."""
+    out = tmp_path / "r"
+    status = cli.walk_main(["--out", str(out)], run_walk=FakeRun(error=KeyboardInterrupt()))
+    err = capsys.readouterr().err
+    assert status == 130 and "interrupted during start-up" in err and "Traceback" not in err
+    assert not out.exists()
 
 
 def test_missing_diagram_module_is_reported(tmp_path, capsys, monkeypatch):

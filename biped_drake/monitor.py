@@ -1,0 +1,75 @@
+"""FallMonitor: the walking run's watch for a fall, as a LeafSystem (DESIGN "How a run ends").
+
+Every control period it evaluates the fall signals of the plant state — the base tilt [deg],
+the COM height above the ground below it [m] and the clearance of the lowest non-foot link
+above the ground [m] (`RobotModel.body_clearance`) — on its output port "fall_signals" (the
+walking diagram logs it), and its periodic publish event ends the simulation
+(`EventStatus.ReachedTermination`, whose message is the reason) as soon as
+`report.fall_mask` says the robot has fallen: the run stops there, before the numbers of a
+tumbling robot blow up, and its log ends at the fall. The definition of a fall is
+`biped_drake.report` 's, the one the metrics and the sweeps use.
+
+Imports: numpy, pydrake.systems.framework, biped_drake.report (the fall definition).
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from biped_drake.report import fall_mask, fall_reason, tilt_deg
+
+__all__ = ["FallMonitor"]
+
+
+class FallMonitor(LeafSystem):
+    """Input "state" [x; v]; output "fall_signals" [tilt deg, COM height m, clearance m].
+
+    robot: a RobotModel; nominal_com_height [m] > 0 (the walk's pendulum height z_c);
+    period [s] > 0 of the check (the control period); terrain: a `biped_drake.terrain`
+    Terrain (None: flat ground z = 0), the ground the heights are measured from.
+    """
+
+    def __init__(self, robot, nominal_com_height: float, period: float, terrain=None):
+        super().__init__()
+        nominal, period = float(nominal_com_height), float(period)
+        if not (math.isfinite(nominal) and nominal > 0.0):
+            raise ValueError(f"nominal_com_height must be > 0 [m], got {nominal_com_height!r}")
+        if not (math.isfinite(period) and period > 0.0):
+            raise ValueError(f"period must be > 0 [s], got {period!r}")
+        self.robot = robot
+        self.nominal_com_height = nominal
+        self.period = period
+        self.terrain = terrain
+        self._nx = robot.num_positions
+        self.state_port = self.DeclareVectorInputPort(
+            "state", robot.num_positions + robot.num_velocities
+        )
+        self.signals_port = self.DeclareVectorOutputPort(
+            "fall_signals", BasicVector(3), self._calc_signals
+        )
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._check)
+
+    def _ground(self, p_xy) -> float:
+        return 0.0 if self.terrain is None else float(self.terrain.height(p_xy))
+
+    def signals(self, x) -> tuple[float, float, float, str]:
+        """Return (tilt [deg], COM height above ground [m], clearance [m], its link name)."""
+        kin = self.robot.kinematics(x)  # memoized: the controllers read the same state
+        com = self.robot.com(x, kin)
+        clearance, link = self.robot.body_clearance(kin, self.terrain)
+        return float(tilt_deg(x)), float(com[2] - self._ground(com[:2])), clearance, link
+
+    def _calc_signals(self, context, output) -> None:
+        x = self.state_port.Eval(context)[: self._nx]
+        tilt, height, clearance, _ = self.signals(x)
+        output.SetFromVector([tilt, height, clearance])
+
+    def _check(self, context):
+        tilt, height, clearance = self.signals_port.Eval(context)
+        if not fall_mask(tilt, height, clearance, self.nominal_com_height):
+            return EventStatus.Succeeded()
+        _, _, _, link = self.signals(self.state_port.Eval(context)[: self._nx])
+        reason = fall_reason(tilt, height, clearance, self.nominal_com_height, link)
+        return EventStatus.ReachedTermination(self, f"fell: {reason}")
