@@ -1,0 +1,18 @@
+"""Grids of runs on Dask, generic (it knows nothing of walking): a run is a dict of parameters,
+evaluated by an importable function ``fn(params) -> dict`` (outcome, reason, metrics), one Dask
+task per run, on a LocalCluster or an existing scheduler; results in ``results.csv`` and
+``sweep.json``. Re-exports ``run_sweep``, ``SweepResult``, ``run_id`` from ``engine`` and
+``add_sweep_arguments``, ``run_sweep_from_args`` from ``cli``; ``distributed`` is imported only
+when a sweep starts."""
+
+from biped_drake.sweep.cli import add_sweep_arguments, run_sweep_from_args
+from biped_drake.sweep.engine import SweepResult, normalize_runs, run_id, run_sweep
+
+__all__ = [
+    "SweepResult",
+    "add_sweep_arguments",
+    "normalize_runs",
+    "run_id",
+    "run_sweep",
+    "run_sweep_from_args",
+]

@@ -1,0 +1,453 @@
+"""Tests of the generic sweep engine (biped_drake.sweep) on real Dask clusters: a LocalCluster,
+and a `dask scheduler` + `dask worker` started as subprocesses on 127.0.0.1 (killed by the
+fixture's finalizer). The run functions live in biped_drake.sweep.testing so that worker
+processes can import them. No test uses randomness except seeded numpy in random_walk."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+from distributed import Client
+
+from biped_drake.sweep import add_sweep_arguments, run_id, run_sweep
+from biped_drake.sweep.cluster import open_client
+from biped_drake.sweep.progress import Progress
+from biped_drake.sweep.testing import die_if, fail_if, random_walk, shift, slow, square
+
+FIXED = ["id", "outcome", "reason", "wall_time", "worker"]
+
+
+def read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    """Return the header and rows of a CSV file."""
+    with path.open(newline="") as stream:
+        reader = csv.DictReader(stream)
+        return list(reader.fieldnames or []), list(reader)
+
+
+def calls(marks: Path) -> int:
+    """Return the number of run-function calls that left a mark file in ``marks``."""
+    return len(list(marks.iterdir()))
+
+
+def _cmdline(proc: psutil.Process) -> list[str]:
+    """Return the command line of a process ([] once it is gone)."""
+    try:
+        return proc.cmdline()
+    except psutil.Error:
+        return []
+
+
+class ExternalCluster:
+    """A `dask scheduler` and `dask worker` subprocesses on 127.0.0.1 (own process groups)."""
+
+    def __init__(self, tmp: Path):
+        self.tmp = tmp
+        self.file = tmp / "scheduler.json"
+        self.procs: list[subprocess.Popen] = []
+
+    def _spawn(self, module: str, *args: str, log: str) -> subprocess.Popen:
+        """Start ``python -m module args`` in its own session, output to a log file."""
+        with (self.tmp / log).open("w") as out:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", module, *args],
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                cwd=self.tmp,
+            )
+        self.procs.append(proc)
+        return proc
+
+    def start_scheduler(self) -> str:
+        """Start the scheduler (idle timeout 120 s) and return its address."""
+        self._spawn(
+            "distributed.cli.dask_scheduler",
+            *("--host", "127.0.0.1", "--port", "0", "--scheduler-file", str(self.file)),
+            *("--no-dashboard", "--dashboard-address", "127.0.0.1:0", "--idle-timeout", "120s"),
+            log="scheduler.log",
+        )
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            if self.file.is_file():
+                try:
+                    return json.loads(self.file.read_text())["address"]
+                except (ValueError, KeyError):
+                    pass
+            time.sleep(0.05)
+        raise RuntimeError(f"scheduler did not start: {(self.tmp / 'scheduler.log').read_text()}")
+
+    def start_worker(self, name: str, nanny: bool = True) -> subprocess.Popen:
+        """Start one single-threaded worker (with or without a nanny) on the scheduler."""
+        return self._spawn(
+            "distributed.cli.dask_worker",
+            *("--scheduler-file", str(self.file), "--nthreads", "1", "--nworkers", "1"),
+            *("--host", "127.0.0.1", "--no-dashboard", "--death-timeout", "30", "--name", name),
+            "--nanny" if nanny else "--no-nanny",
+            log=f"{name}.log",
+        )
+
+    def workers(self, address: str, n: int) -> dict[str, int]:
+        """Wait for ``n`` workers; return worker address -> pid."""
+        with Client(address, timeout=30, set_as_default=False) as client:
+            client.wait_for_workers(n, timeout=30)
+            return client.run(os.getpid)
+
+    def kill(self) -> None:
+        """SIGKILL every process group started, then reap them."""
+        for proc in self.procs:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        for proc in self.procs:
+            proc.wait(timeout=10)
+
+
+@pytest.fixture
+def external(tmp_path, request):
+    """An ExternalCluster in tmp_path whose processes are killed when the test ends."""
+    cluster = ExternalCluster(tmp_path)
+    request.addfinalizer(cluster.kill)
+    return cluster
+
+
+def test_local_cluster_rows_csv_and_json(tmp_path):
+    """A 2-worker LocalCluster sweep gives one correct row per run, in the CSV's fixed column
+    order, a complete sweep.json, and rows from 2 distinct workers (8 tasks of 0.2 s)."""
+    runs = [{"x": x, "sleep": 0.2} for x in range(8)]
+    result = run_sweep(runs, square, tmp_path, workers=2, progress=False)
+    assert not result.interrupted and result.exit_code == 0
+    assert (result.done, result.skipped, result.workers) == (8, 0, 2)
+    assert result.counts == {"completed": 8}
+    assert [row["id"] for row in result.rows] == [run_id(p) for p in runs]
+    for row, params in zip(result.rows, runs, strict=True):
+        assert row["x"] == params["x"] and row["y"] == params["x"] ** 2  # exact integers
+        assert row["outcome"] == "completed" and row["reason"] is None
+        assert 0.2 <= row["wall_time"] < 5.0  # [s] slept 0.2 s inside the task
+        assert row["worker"].startswith("tcp://127.0.0.1:")
+    assert len({row["worker"] for row in result.rows}) == 2
+    header, rows = read_csv(tmp_path / "results.csv")
+    assert header == ["id", "x", "sleep", "outcome", "reason", "y", "wall_time", "worker"]
+    assert sorted(r["id"] for r in rows) == sorted(run_id(p) for p in runs)
+    by_id = {r["id"]: r for r in rows}
+    for row in result.rows:
+        assert int(by_id[row["id"]]["y"]) == row["y"]
+        assert float(by_id[row["id"]]["wall_time"]) == row["wall_time"]  # repr round trip
+    meta = json.loads((tmp_path / "sweep.json").read_text())
+    assert meta["interrupted"] is False and meta["cluster"] == "LocalCluster"
+    assert meta["scheduler"].startswith("tcp://127.0.0.1:") and meta["workers"] == 2
+    assert meta["totals"]["runs"] == 8 and meta["totals"]["done"] == 8
+    assert meta["totals"]["skipped"] == 0 and meta["totals"]["outcomes"] == {"completed": 8}
+    assert {"python", "dask", "distributed", "numpy"} <= set(meta["versions"])
+    assert [r["params"] for r in meta["runs"]] == runs
+    assert meta["fn"] == "biped_drake.sweep.testing.square"
+
+
+def test_local_cluster_listens_on_loopback_and_closes():
+    """The local cluster's scheduler, workers and nannies listen only on 127.0.0.1 (never the
+    fixed dashboard port 8787), its workers ignore SIGINT, and its worker processes are gone
+    after the context exits."""
+    me = psutil.Process()
+    with open_client(workers=2) as (client, info):
+        assert info.kind == "LocalCluster" and info.address.startswith("tcp://127.0.0.1:")
+        workers = [psutil.Process(pid) for pid in client.run(os.getpid).values()]
+        assert len(workers) == 2 and all(me.pid != w.pid for w in workers)
+        listening = [
+            c.laddr
+            for p in [me, *workers]
+            for c in p.net_connections(kind="inet")
+            if c.status == psutil.CONN_LISTEN
+        ]
+        assert listening and all(a.ip == "127.0.0.1" for a in listening), listening
+        assert all(a.port != 8787 for a in listening)
+        handlers = client.run(signal.getsignal, signal.SIGINT)
+        assert set(handlers.values()) == {signal.SIG_IGN}  # Ctrl-C is for the sweep process
+    _, alive = psutil.wait_procs(workers, timeout=10)
+    assert not alive
+
+
+def test_external_scheduler_and_worker(external, tmp_path):
+    """A sweep through scheduler=ADDRESS runs on the external worker, names its address in
+    every row, and leaves the external scheduler running."""
+    address = external.start_scheduler()
+    external.start_worker("w0")
+    (worker,) = external.workers(address, 1)
+    runs = [{"x": x} for x in range(4)]
+    result = run_sweep(runs, square, tmp_path / "out", scheduler=address, progress=False)
+    assert result.counts == {"completed": 4} and result.scheduler == address
+    assert {row["worker"] for row in result.rows} == {worker}
+    meta = json.loads((tmp_path / "out" / "sweep.json").read_text())
+    assert meta["cluster"] == "external" and meta["scheduler"] == address
+    assert set(external.workers(address, 1)) == {worker}  # the scheduler is still up
+
+
+def test_worker_killed_mid_sweep(external, tmp_path):
+    """SIGKILL of a worker while it runs a task: Dask reruns its tasks on the other worker and
+    the sweep ends with every row present and completed."""
+    address = external.start_scheduler()
+    victim = external.start_worker("victim", nanny=False)
+    external.start_worker("survivor", nanny=False)
+    pids = external.workers(address, 2)
+    survivor_pid = next(pid for pid in pids.values() if pid != victim.pid)
+    marks = tmp_path / "marks"
+    marks.mkdir()
+
+    def kill_victim() -> None:
+        """Kill the victim as soon as it has started a run (within 20 s)."""
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            if any(f".{victim.pid}." in p.name for p in marks.iterdir()):
+                os.kill(victim.pid, signal.SIGKILL)
+                return
+            time.sleep(0.01)
+
+    killer = threading.Thread(target=kill_victim, daemon=True)
+    killer.start()
+    runs = [{"x": x, "sleep": 0.5, "marks": str(marks)} for x in range(6)]
+    result = run_sweep(runs, slow, tmp_path / "out", scheduler=address, progress=False)
+    killer.join(timeout=1)
+    assert victim.wait(timeout=5) == -signal.SIGKILL
+    assert result.counts == {"completed": 6}
+    assert sorted(row["x"] for row in result.rows) == list(range(6))
+    # The victim died in its first run, so every row was computed by the survivor.
+    assert {row["pid"] for row in result.rows} == {survivor_pid}
+    assert calls(marks) >= 7  # the killed run was started again
+    _, rows = read_csv(tmp_path / "out" / "results.csv")
+    assert len(rows) == 6
+
+
+def test_worker_deaths_beyond_retries_give_a_stopped_row(tmp_path):
+    """A task whose worker dies more often than --retries (0 here) becomes a stopped row
+    naming KilledWorker; the other runs complete."""
+    runs = [{"x": x, "die": 2, "sleep": 0.1} for x in range(4)]
+    result = run_sweep(runs, die_if, tmp_path, workers=2, retries=0, progress=False)
+    assert result.counts == {"completed": 3, "stopped": 1}
+    (stopped,) = [row for row in result.rows if row["outcome"] == "stopped"]
+    assert stopped["x"] == 2 and stopped["reason"].startswith("KilledWorker: ")
+    assert stopped["wall_time"] is None
+    assert all(row["y"] == row["x"] ** 2 for row in result.rows if row["x"] != 2)
+
+
+def test_raising_fn_gives_stopped_rows(tmp_path):
+    """An exception in the run function gives a stopped row with a one-line
+    "Type: message" reason; the other rows are unaffected."""
+    runs = [{"x": x, "fail": 1} for x in (-1, 0, 1, 2)]
+    result = run_sweep(runs, fail_if, tmp_path, workers=2, progress=False)
+    assert result.counts == {"completed": 2, "fell": 1, "stopped": 1}
+    by_x = {row["x"]: row for row in result.rows}
+    assert by_x[1]["outcome"] == "stopped"
+    assert by_x[1]["reason"] == "RuntimeError: x = 1 is the failing value (second line)"
+    assert by_x[1]["y"] is None
+    assert by_x[-1]["outcome"] == "fell" and by_x[-1]["y"] == 1
+    assert by_x[2]["outcome"] == "completed" and by_x[2]["y"] == 4
+    _, rows = read_csv(tmp_path / "results.csv")
+    assert {r["reason"] for r in rows} == {"", by_x[1]["reason"]}
+
+
+def test_rerun_skips_finished_rows(tmp_path):
+    """A rerun with the same out dir calls fn only for the runs not in results.csv, counts the
+    others as skipped and keeps the earlier rows; a new metric column appearing after a
+    stopped first row keeps every row (in-process, workers=0)."""
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    out = tmp_path / "out"
+    first = [{"x": x, "fail": 0, "marks": str(marks)} for x in range(4)]
+    r1 = run_sweep(first, fail_if, out, workers=0, progress=False)
+    assert calls(marks) == 4 and r1.counts == {"completed": 3, "stopped": 1}
+    assert {row["worker"] for row in r1.rows} == {"local"}
+    grown = first + [{"x": x, "fail": 0, "marks": str(marks)} for x in (4, 5)]
+    r2 = run_sweep(grown, fail_if, out, workers=0, progress=False)
+    assert calls(marks) == 6  # fn called again only for x = 4, 5
+    assert (r2.done, r2.skipped) == (2, 4)
+    assert r2.counts == {"completed": 5, "stopped": 1}
+    assert [row["x"] for row in r2.rows] == list(range(6))
+    assert [row["y"] for row in r2.rows[1:]] == [x * x for x in range(1, 6)]
+    header, rows = read_csv(out / "results.csv")
+    assert header[:1] == ["id"] and header[-2:] == ["wall_time", "worker"] and "y" in header
+    assert len(rows) == 6
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["totals"]["skipped"] == 4 and meta["totals"]["done"] == 2
+    assert len(meta["history"]) == 1 and meta["history"][0]["totals"]["done"] == 4
+    r3 = run_sweep(grown, fail_if, out, workers=0, progress=False)
+    assert calls(marks) == 6 and (r3.done, r3.skipped) == (0, 6)
+    assert r3.rows == r2.rows  # rows read back from the CSV equal the rows as computed
+
+
+def test_identical_cells_on_1_and_2_workers(tmp_path):
+    """Identical cells give bitwise identical metrics (tolerance 0) within a sweep, on 1 and
+    on 2 workers, and in-process: the engine adds no randomness (seeded numpy walks)."""
+    runs = {f"r{i}": {"seed": 7 + i % 3, "scale": 0.5, "repeat": i} for i in range(9)}
+    metrics = {}
+    for workers in (0, 1, 2):
+        result = run_sweep(runs, random_walk, tmp_path / f"w{workers}", workers, progress=False)
+        assert result.counts == {"completed": 9}
+        metrics[workers] = {r["id"]: (r["end"], r["max"], r["rms"]) for r in result.rows}
+    assert metrics[0] == metrics[1] == metrics[2]
+    for i in range(9):
+        assert metrics[2][f"r{i}"] == metrics[2][f"r{i % 3}"]
+    _, rows = read_csv(tmp_path / "w2" / "results.csv")
+    assert {r["id"]: float(r["end"]) for r in rows} == {k: v[0] for k, v in metrics[1].items()}
+
+
+def test_keyboard_interrupt_keeps_finished_rows(tmp_path):
+    """Ctrl-C (SIGINT to the main thread) mid-sweep: the finished rows stay in results.csv,
+    sweep.json says interrupted, exit_code is 130, the cluster is closed, and a rerun does
+    only the remaining runs."""
+    out = tmp_path / "out"
+    runs = [{"x": x, "sleep": 0.3} for x in range(8)]
+    main = threading.main_thread().ident
+
+    def interrupt() -> None:
+        """Send SIGINT once results.csv holds a row (within 30 s)."""
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            path = out / "results.csv"
+            if path.is_file() and len(path.read_text().splitlines()) >= 2:
+                signal.pthread_kill(main, signal.SIGINT)
+                return
+            time.sleep(0.01)
+
+    sender = threading.Thread(target=interrupt, daemon=True)
+    sender.start()
+    before = set(psutil.Process().children(recursive=True))  # e.g. multiprocessing's tracker
+    result = run_sweep(runs, square, out, workers=1, progress=False)
+    sender.join(timeout=1)
+    assert result.interrupted and result.exit_code == 130
+    assert 1 <= result.done < 8 and len(result.remaining) == 8 - result.done
+    _, rows = read_csv(out / "results.csv")
+    assert sorted(r["id"] for r in rows) == sorted(row["id"] for row in result.rows)
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["interrupted"] is True and meta["totals"]["remaining"] == 8 - result.done
+    new = set(psutil.Process().children(recursive=True)) - before
+    _, alive = psutil.wait_procs(list(new), timeout=10)
+    assert not [p for p in alive if "resource_tracker" not in " ".join(_cmdline(p))]
+    again = run_sweep(runs, square, out, workers=0, progress=False)
+    assert (again.done, again.skipped) == (8 - result.done, result.done)
+    assert again.counts == {"completed": 8} and not again.interrupted
+
+
+def test_progress_lines_on_stderr(tmp_path, capsys):
+    """Progress goes to stderr, one "[sweep] k/n done (...), W workers, T s" line per run when
+    stderr is not a terminal."""
+    runs = [{"x": x, "fail": 0} for x in range(3)]
+    run_sweep(runs, fail_if, tmp_path, workers=0)
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = [ln for ln in captured.err.splitlines() if " done" in ln and ": " in ln]
+    assert lines[0].startswith("[sweep] 1/3 done (stopped 1), 1 worker, ")
+    assert lines[-2].startswith("[sweep] 3/3 done (stopped 1), 1 worker, ")
+
+
+def test_progress_rewrites_one_line_on_a_terminal():
+    """On a terminal the progress line is rewritten in place (carriage return, erase to end of
+    line), and closing ends it with a newline."""
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    stream = Terminal()
+    show = Progress(5, stream=stream)
+    show.update(2, {"completed": 1, "fell": 1}, 2, finished="abc fell")
+    show.close()
+    text = stream.getvalue()
+    assert text.startswith("\r[sweep] 2/5 done (fell 1), 2 workers, ") and text.endswith("\n")
+    assert "\x1b[K" in text and "abc" not in text
+
+
+def test_nested_params_and_metrics(tmp_path):
+    """fn gets the nested parameters as given; the CSV has dotted columns for nested
+    parameters and metrics, numpy values as plain numbers and lists, a metric named like a
+    parameter as result.<name>, and a non-dict result is a stopped row (in-process)."""
+    runs = {"a": {"pose": {"x": 4}}, "b": {"pose": {"x": 1}, "bad": True}}
+    result = run_sweep(runs, shift, tmp_path, workers=0, progress=False)
+    header, rows = read_csv(tmp_path / "results.csv")
+    assert header == [
+        "id", "pose.x", "bad", "outcome", "reason", "x", "result.pose.x", "n", "v",
+        "wall_time", "worker",
+    ]  # fmt: skip
+    a, b = (next(r for r in rows if r["id"] == k) for k in ("a", "b"))
+    assert (a["pose.x"], a["x"], a["result.pose.x"], a["n"], a["v"]) == (
+        "4",
+        "5",
+        "2.0",
+        "4",
+        "[0, 1]",
+    )
+    assert a["outcome"] == "completed" and a["bad"] == ""
+    assert b["outcome"] == "stopped" and b["reason"] == (
+        "TypeError: run function returned int, expected a dict"
+    )
+    assert result.rows[0]["v"] == [0, 1] and result.rows[0]["result.pose.x"] == 2.0
+    meta = json.loads((tmp_path / "sweep.json").read_text())
+    assert meta["runs"][0] == {"id": "a", "params": {"pose": {"x": 4}}}
+
+
+def test_bad_inputs_raise(tmp_path):
+    """Bad input raises at once: ValueError for no runs, a non-callable fn, bad options,
+    duplicate ids, reserved names, non-JSON params or a malformed address; TimeoutError
+    (within the 1 s connect timeout + 2 s) when nobody answers at the scheduler address."""
+    with pytest.raises(ValueError, match="no runs"):
+        run_sweep([], square, tmp_path)
+    with pytest.raises(ValueError, match="callable"):
+        run_sweep([{"x": 1}], "square", tmp_path)
+    with pytest.raises(ValueError, match="workers must be >= 0"):
+        run_sweep([{"x": 1}], square, tmp_path, workers=-1)
+    with pytest.raises(ValueError, match="retries must be"):
+        run_sweep([{"x": 1}], square, tmp_path, retries=1.5)
+    with pytest.raises(ValueError, match="not both"):
+        run_sweep([{"x": 1}], square, tmp_path, workers=1, scheduler="127.0.0.1:1")
+    with pytest.raises(ValueError, match="same id"):
+        run_sweep([{"x": 1}, {"x": 1}], square, tmp_path)
+    with pytest.raises(ValueError, match="reserved"):
+        run_sweep([{"x": 1, "worker": 2}], square, tmp_path)
+    with pytest.raises(ValueError, match="JSON"):
+        run_sweep([{"x": object()}], square, tmp_path)
+    with pytest.raises(ValueError, match="bad Dask scheduler address"):
+        run_sweep([{"x": 1}], square, tmp_path / "a", scheduler="nonsense", progress=False)
+    start = time.monotonic()
+    with pytest.raises(TimeoutError, match="no Dask scheduler answered at 127.0.0.1:1"):
+        run_sweep([{"x": 1}], square, tmp_path / "b", scheduler="127.0.0.1:1", connect_timeout=1.0)
+    assert time.monotonic() - start < 3.0  # [s] the timeout, plus 2 s of slack
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / "results.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match="not a sweep results file"):
+        run_sweep([{"x": 1}], square, tmp_path / "c", workers=0)
+
+
+def test_add_sweep_arguments():
+    """add_sweep_arguments parses --workers/--scheduler/--out/--retries with defaults, and bad
+    values (negative, not a number, both --workers and --scheduler, no --out) exit with 2."""
+    parser = argparse.ArgumentParser()
+    add_sweep_arguments(parser)
+    args = parser.parse_args(["--out", "d"])
+    assert (args.workers, args.scheduler, args.out, args.retries) == (None, None, Path("d"), 2)
+    args = parser.parse_args(["--out", "d", "--scheduler", "tcp://h:8786", "--retries", "0"])
+    assert (args.scheduler, args.retries) == ("tcp://h:8786", 0)
+    assert parser.parse_args(["--out", "d", "--workers", "3"]).workers == 3
+    for bad in (
+        ["--out", "d", "--workers", "-1"],
+        ["--out", "d", "--workers", "two"],
+        ["--out", "d", "--retries", "-2"],
+        ["--out", "d", "--workers", "2", "--scheduler", "h:1"],
+        ["--out", "d", "--scheduler", ""],
+        ["--workers", "2"],
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            parser.parse_args(bad)
+        assert exit_info.value.code == 2
+    other = argparse.ArgumentParser()
+    add_sweep_arguments(other, default_out="results/sweep")
+    assert other.parse_args([]).out == Path("results/sweep")
