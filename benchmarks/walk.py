@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 
 from biped_drake import diagram
+from biped_drake.cli import ScriptParser, positive, positive_int
 from biped_drake.config import WalkConfig
 from biped_drake.drake_plant import DrakePlant
 from biped_drake.robot import RobotModel
-from biped_drake.scripting import ScriptParser, positive, positive_int
 
 PLANTS = ("impulse", "drake")
 SUPPORT_LOAD = 0.05  # a supporting foot carries more than this fraction of the weight

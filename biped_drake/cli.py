@@ -22,6 +22,7 @@ folder (one line on stderr, no traceback); 130 interrupted (Ctrl-C).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -29,11 +30,16 @@ from pathlib import Path
 
 __all__ = [
     "Progress",
+    "ScriptParser",
     "build_parser",
     "config_from_args",
     "default_out_dir",
     "load_robot",
     "main",
+    "nonnegative",
+    "number",
+    "positive",
+    "positive_int",
     "resolve_out",
     "walk_main",
 ]
@@ -55,6 +61,43 @@ _DEST_OF_FLAG = {
     "--model": "model",
     "--plant": "plant",
 }
+
+
+class ScriptParser(argparse.ArgumentParser):
+    """ArgumentParser for the scripts in diagrams/ and benchmarks/: a bad command line is one
+    line ``prog: error: <reason>`` on stderr and exit status 2, never a traceback; no
+    abbreviated flags."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def number(kind=float, lo: float | None = None, lo_open: bool = False):
+    """Return an argparse type: text -> kind (float or int), finite, >= lo (> lo if lo_open)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if lo is not None and (value <= lo if lo_open else value < lo):
+            bound = ">" if lo_open else ">="
+            raise argparse.ArgumentTypeError(f"must be {bound} {lo:g}, got {text!r}")
+        return value
+
+    return parse
+
+
+positive = number(float, 0.0, lo_open=True)  # a float > 0
+nonnegative = number(float, 0.0)  # a float >= 0
+positive_int = number(int, 1)  # an int >= 1
 
 
 class UsageError(Exception):

@@ -25,7 +25,7 @@ from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from biped_drake import dynamics, pendulum
+from biped_drake import dynamics, pendulum, rotation
 from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT, GaitSchedule
 from biped_drake.legs import Leg, find_legs, solve_leg_ik
@@ -146,7 +146,7 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
     # Centroidal inertia at the standing pose: H's rotational block shifted to the COM.
     H = robot.mass_matrix(x0)
     r = com0 - x0[0:3]
-    S = dynamics.skew(r)
+    S = rotation.skew(r)
     I_c = H[3:6, 3:6] + robot.total_mass * S @ S
     plan = np.zeros(PLAN_SIZE)
     plan[PLAN_STEP] = -1

@@ -60,6 +60,7 @@ from functools import cached_property
 import numpy as np
 
 from biped_drake._jit import kernel
+from biped_drake.rotation import cross, skew  # noqa: F401 - cross: drake_plant imports it here
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])  # [m/s^2], default gravity in W
 
@@ -204,47 +205,6 @@ def _topology_from_mask(mask: np.ndarray, col_link: np.ndarray) -> np.ndarray:
             target[topo[i, 1]] = 0.0
         topo[i, 0] = int(np.nonzero((mask[:i] == target).all(axis=1))[0][0])
     return topo
-
-
-def skew(a: np.ndarray) -> np.ndarray:
-    """Return [a x], the cross-product matrices of a (..., 3) -> (..., 3, 3)."""
-    a = np.asarray(a, dtype=float)
-    out = np.zeros(a.shape[:-1] + (3, 3))
-    out[..., 0, 1] = -a[..., 2]
-    out[..., 0, 2] = a[..., 1]
-    out[..., 1, 0] = a[..., 2]
-    out[..., 1, 2] = -a[..., 0]
-    out[..., 2, 0] = -a[..., 1]
-    out[..., 2, 1] = a[..., 0]
-    return out
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Return a x b over the last axis (..., 3); several times faster than np.cross here."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
-
-
-def axis_angle_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Return rotation matrices (n,3,3) about unit axes (n,3) by angles (n,) [rad] (Rodrigues)."""
-    c = np.cos(angles)[:, None, None]
-    s = np.sin(angles)[:, None, None]
-    aaT = axes[:, :, None] * axes[:, None, :]
-    return c * np.eye(3) + s * skew(axes) + (1.0 - c) * aaT
-
-
-def rodrigues(w: np.ndarray) -> np.ndarray:
-    """Return T(w) = exp([w x]) (3,3), the rotation by |w| [rad] about w (Eq 49)."""
-    psi = float(np.sqrt(w @ w))
-    if psi < 1e-300:
-        return np.eye(3)
-    r = w / psi
-    return axis_angle_rotations(r[None, :], np.array([psi]))[0]
 
 
 def spatial_inertias(R_WL: np.ndarray, p_WCm: np.ndarray, tree: Tree) -> np.ndarray:

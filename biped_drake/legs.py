@@ -36,7 +36,9 @@ from biped_drake import dynamics
 from biped_drake._jit import kernel
 from biped_drake.dynamics import Kinematics
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
+from biped_drake.linalg import lu_solve
 from biped_drake.robot import Foot, RobotModel
+from biped_drake.rotation import cross, rotation_log_into
 
 # A pivot below this fraction of the largest matrix entry counts as singular: the kernels then
 # hand the step to LAPACK (np.linalg.lstsq / solve), which behaves as before on such systems.
@@ -138,53 +140,6 @@ def _chain_of(robot: RobotModel, leg: Leg) -> LegChain:
 # --------------------------------------------------------------------------------------------
 # kernels
 # --------------------------------------------------------------------------------------------
-
-
-@kernel
-def _lu_solve(A, y):
-    """Solve A z = y in place (y <- z, A <- its LU factors), partial pivoting.
-
-    Return False (A, y partly overwritten) if a pivot is below _PIVOT_RTOL max|A| or not finite.
-    """
-    n = A.shape[0]
-    amax = 0.0
-    for i in range(n):
-        for j in range(n):
-            a = abs(A[i, j])
-            if a > amax:
-                amax = a
-    tiny = _PIVOT_RTOL * amax
-    for k in range(n):
-        p = k
-        big = abs(A[k, k])
-        for i in range(k + 1, n):
-            a = abs(A[i, k])
-            if a > big:
-                big = a
-                p = i
-        if not (big > tiny and big < np.inf):
-            return False
-        if p != k:
-            for j in range(n):
-                t = A[k, j]
-                A[k, j] = A[p, j]
-                A[p, j] = t
-            t = y[k]
-            y[k] = y[p]
-            y[p] = t
-        piv = A[k, k]
-        for i in range(k + 1, n):
-            f = A[i, k] / piv
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    A[i, j] -= f * A[k, j]
-                y[i] -= f * y[k]
-    for k in range(n - 1, -1, -1):
-        s = y[k]
-        for j in range(k + 1, n):
-            s -= A[k, j] * y[j]
-        y[k] = s / A[k, k]
-    return True
 
 
 @kernel
@@ -325,41 +280,12 @@ def _wbc_solve(
     )  # fmt: skip
     if A_u.shape[0] != A_u.shape[1]:
         return False
-    if not _lu_solve(A_u, r):
+    if not lu_solve(A_u, r, _PIVOT_RTOL):
         return False
     for j in range(unknown.shape[0]):
         vdot[unknown[j]] = r[j]
     _wbc_torque(H, b, uE, damping, v, vdot, tau)
     return True
-
-
-@kernel
-def _rotation_log(R, out):
-    """out (3,) <- the rotation vector of R [rad] (as `rotation_log`)."""
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
-    c = min(max(c, -1.0), 1.0)
-    angle = np.arccos(c)
-    a0, a1, a2 = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
-    if angle < 1e-6:
-        out[0], out[1], out[2] = 0.5 * a0, 0.5 * a1, 0.5 * a2  # sin(angle) ~ angle
-    elif np.pi - angle < 1e-6:
-        # Near pi: axis from the symmetric part.
-        k = 0
-        for i in range(1, 3):
-            if 0.5 * (R[i, i] + 1.0) > 0.5 * (R[k, k] + 1.0):
-                k = i
-        d = np.sqrt(max(0.5 * (R[k, k] + 1.0), 1e-300))
-        n2 = 0.0
-        for i in range(3):
-            m = 0.5 * (R[i, k] + (1.0 if i == k else 0.0)) / d
-            out[i] = m
-            n2 += m * m
-        s = angle / np.sqrt(n2)
-        for i in range(3):
-            out[i] *= s
-    else:
-        s = angle / (2.0 * np.sin(angle))
-        out[0], out[1], out[2] = s * a0, s * a1, s * a2
 
 
 @kernel
@@ -437,7 +363,7 @@ def _pose_error(R_des, p_des, R_WS, p_WS, e):
             Rerr[i, j] = (
                 R_des[i, 0] * R_WS[j, 0] + R_des[i, 1] * R_WS[j, 1] + R_des[i, 2] * R_WS[j, 2]
             )
-    _rotation_log(Rerr, e[:3])
+    rotation_log_into(Rerr, e[:3])
     for i in range(3):
         e[3 + i] = p_des[i] - p_WS[i]
     err = 0.0
@@ -472,7 +398,7 @@ def _leg_newton(A_B, p_B, theta, R_PF, p_PF, axis_F, R_MC, p_MC, joint, R_LS, ce
             return it, err, False
         Jw[:, :] = J
         step[:] = e
-        if not _lu_solve(Jw, step):
+        if not lu_solve(Jw, step, _PIVOT_RTOL):
             return it, err, False
         # Limit the Newton step for robustness far from the solution.
         big = 0.0
@@ -496,28 +422,6 @@ def foot_jacobian(robot: RobotModel, kin: Kinematics, foot: Foot) -> np.ndarray:
     # Column k of the link: S_k where joint k moves the link (Eq 54), else 0.
     _sole_jacobian(kin.S, kin.mask[foot.link], np.asarray(p_WS, dtype=float), J)
     return J
-
-
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a0, a1, a2 = a
-    b0, b1, b2 = b
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def rotation_log(R: np.ndarray) -> np.ndarray:
-    """Return the rotation vector w (3,) [rad] with exp([w x]) = R."""
-    c = np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0)
-    angle = np.arccos(c)
-    axis2 = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if angle < 1e-6:
-        return 0.5 * axis2  # sin(angle) ~ angle
-    if np.pi - angle < 1e-6:
-        # Near pi: axis from the symmetric part.
-        M = 0.5 * (R + np.eye(3))
-        k = int(np.argmax(np.diag(M)))
-        axis = M[:, k] / np.sqrt(max(M[k, k], 1e-300))
-        return angle * axis / np.linalg.norm(axis)
-    return angle / (2.0 * np.sin(angle)) * axis2
 
 
 def leg_pose_jacobian(
@@ -615,9 +519,9 @@ def solve_leg_ik_velocity(
     w_B = v[3:6]
     V = np.array(V_WS_des, dtype=float)
     V[:3] -= w_B
-    V[3:] -= v[0:3] + _cross3(w_B, p_WS - x[0:3])
+    V[3:] -= v[0:3] + cross(w_B, p_WS - x[0:3])
     thetadot = V.copy()
-    if J.shape[0] != J.shape[1] or not _lu_solve(J.copy(), thetadot):
+    if J.shape[0] != J.shape[1] or not lu_solve(J.copy(), thetadot, _PIVOT_RTOL):
         thetadot = np.linalg.solve(J, V)
     return theta, thetadot, it, err
 
@@ -631,8 +535,8 @@ def point_bias_acceleration(V: np.ndarray, A0: np.ndarray, p_W: np.ndarray) -> n
     """Return Jdot v (6,) = [angular acc; classical acc of the body point at p_W] for vdot = 0."""
     w, v_o = V[:3], V[3:]
     alpha, a_o = A0[:3], A0[3:]
-    v_p = v_o + _cross3(w, p_W)
-    return np.concatenate([alpha, a_o + _cross3(alpha, p_W) + _cross3(w, v_p)])
+    v_p = v_o + cross(w, p_W)
+    return np.concatenate([alpha, a_o + cross(alpha, p_W) + cross(w, v_p)])
 
 
 # --------------------------------------------------------------------------------------------

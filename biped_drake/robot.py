@@ -24,6 +24,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from biped_drake import dynamics
 from biped_drake.dynamics import GRAVITY_W, Kinematics, Tree
+from biped_drake.rotation import quaternion_from_rotation, rotation_from_quaternion
 
 _log = logging.getLogger(__name__)
 
@@ -40,61 +41,6 @@ class Foot:
     R_LS: np.ndarray  # (3,3) sole frame S: z out of the sole (up), x along the length
     half_length: float  # d_x [m] (Eq 21)
     half_width: float  # d_y [m] (Eq 20)
-
-
-def _quat_from_rotation(R: np.ndarray) -> np.ndarray:
-    """Return the unit quaternion [w, x, y, z] of a rotation matrix (Shepperd's method)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    d = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(d))
-    if k == 0:
-        w = 0.5 * np.sqrt(1.0 + tr)
-        q = [
-            w,
-            (R[2, 1] - R[1, 2]) / (4 * w),
-            (R[0, 2] - R[2, 0]) / (4 * w),
-            (R[1, 0] - R[0, 1]) / (4 * w),
-        ]
-    elif k == 1:
-        x = 0.5 * np.sqrt(1.0 + 2 * R[0, 0] - tr)
-        q = [
-            (R[2, 1] - R[1, 2]) / (4 * x),
-            x,
-            (R[0, 1] + R[1, 0]) / (4 * x),
-            (R[0, 2] + R[2, 0]) / (4 * x),
-        ]
-    elif k == 2:
-        y = 0.5 * np.sqrt(1.0 + 2 * R[1, 1] - tr)
-        q = [
-            (R[0, 2] - R[2, 0]) / (4 * y),
-            (R[0, 1] + R[1, 0]) / (4 * y),
-            y,
-            (R[1, 2] + R[2, 1]) / (4 * y),
-        ]
-    else:
-        z = 0.5 * np.sqrt(1.0 + 2 * R[2, 2] - tr)
-        q = [
-            (R[1, 0] - R[0, 1]) / (4 * z),
-            (R[0, 2] + R[2, 0]) / (4 * z),
-            (R[1, 2] + R[2, 1]) / (4 * z),
-            z,
-        ]
-    q = np.array(q)
-    if q[0] < 0:
-        q = -q
-    return q / np.linalg.norm(q)
-
-
-def _rotation_from_quat(q: np.ndarray) -> np.ndarray:
-    """Return the rotation matrix of a quaternion [w, x, y, z] (normalized first)."""
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def _drake_reason(err: Exception) -> str:
@@ -481,7 +427,7 @@ class RobotModel:
     def random_state(self, rng: np.random.Generator, joint_range: float = 1.5):
         """Return a seeded random paper state (x, v): any attitude, joints in +-joint_range."""
         quat = rng.normal(size=4)
-        A = _rotation_from_quat(quat / np.linalg.norm(quat))
+        A = rotation_from_quaternion(quat / np.linalg.norm(quat))
         x = np.concatenate(
             [rng.normal(size=3), A.ravel(), rng.uniform(-joint_range, joint_range, self.num_joints)]
         )
@@ -636,7 +582,7 @@ class RobotModel:
         """
         x = self.check_x(x)
         q = np.empty(self.plant.num_positions())
-        q[self._q_quat] = _quat_from_rotation(x[3:12].reshape(3, 3))
+        q[self._q_quat] = quaternion_from_rotation(x[3:12].reshape(3, 3))
         q[self._q_pos] = x[0:3]
         q[self._q_joint] = x[12:]
         if v is None:
@@ -648,7 +594,7 @@ class RobotModel:
         """Return paper (x, v) for MultibodyPlant (q, v); v may be None."""
         q = np.asarray(q, dtype=float)
         x = np.concatenate(
-            [q[self._q_pos], _rotation_from_quat(q[self._q_quat]).ravel(), q[self._q_joint]]
+            [q[self._q_pos], rotation_from_quaternion(q[self._q_quat]).ravel(), q[self._q_joint]]
         )
         if v is None:
             return x, None

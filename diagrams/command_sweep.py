@@ -21,8 +21,8 @@ import sys
 import time
 
 from biped_drake import diagram
+from biped_drake.cli import ScriptParser, nonnegative, positive
 from biped_drake.config import ConfigError, WalkConfig
-from biped_drake.scripting import ScriptParser, nonnegative, positive
 
 PLANTS = ("impulse", "drake")
 

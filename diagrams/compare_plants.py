@@ -45,10 +45,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, VectorLogSink
 
 from biped_drake import model_path
+from biped_drake.cli import ScriptParser, nonnegative, positive
 from biped_drake.drake_plant import DrakePlant
 from biped_drake.plant import ImpulsePlant
 from biped_drake.robot import RobotModel
-from biped_drake.scripting import ScriptParser, nonnegative, positive
 
 H = 2.0**-10  # [s] the plants' time step (WalkConfig's default)
 G = 9.81  # [m/s^2]

@@ -18,6 +18,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
 from biped_drake import dynamics, model_path
+from biped_drake import rotation as rot
 from biped_drake.robot import RobotModel
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,12 +60,12 @@ def naive_kinematics(tree, x):
     S = np.zeros((6, 6 + N))
     S[3:, 0:3] = np.eye(3)
     S[0:3, 3:6] = np.eye(3)
-    S[3:, 3:6] = dynamics.skew(x[0:3])
+    S[3:, 3:6] = rot.skew(x[0:3])
     for i in range(1, L):
         P = tree.parent[i]
         k = tree.q_index[i]
         angle = theta[k] if k < N else 0.0
-        R_FM = dynamics.axis_angle_rotations(tree.axis_F[i][None], np.array([angle]))[0]
+        R_FM = rot.axis_angle_rotations(tree.axis_F[i][None], np.array([angle]))[0]
         R_WF = R[P] @ tree.R_PF[i]
         p_WF = p[P] + R[P] @ tree.p_PF[i]
         R[i] = R_WF @ R_FM @ tree.R_MC[i]

@@ -12,12 +12,12 @@ from biped_drake.legs import (
     foot_jacobian,
     leg_pose_jacobian,
     point_bias_acceleration,
-    rotation_log,
     solve_leg_ik,
     solve_leg_ik_velocity,
     spatial_velocities_and_bias,
 )
 from biped_drake.robot import RobotModel
+from biped_drake.rotation import rotation_log
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def random_state(robot, rng):
 
 
 def rotation_exp(w):
-    from biped_drake.dynamics import rodrigues
+    from biped_drake.rotation import rodrigues
 
     return rodrigues(np.asarray(w, float))
 

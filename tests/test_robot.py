@@ -6,7 +6,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
-from biped_drake import dynamics, model_path
+from biped_drake import dynamics, model_path, rotation
 from biped_drake.robot import RobotModel
 
 # Relative tolerance of every comparison with MultibodyPlant (issue 2): both sides are exact
@@ -153,7 +153,7 @@ def test_point_jacobian_finite_difference(robot):
         x2 = x.copy()
         x2[0:3] += eps * v[0:3]
         A = x[3:12].reshape(3, 3)
-        x2[3:12] = (dynamics.rodrigues(eps * v[3:6]) @ A).ravel()  # Eq 5
+        x2[3:12] = (rotation.rodrigues(eps * v[3:6]) @ A).ravel()  # Eq 5
         x2[12:] += eps * v[6:]
         k2 = robot.kinematics(x2)
         return k2.p_WL[link] + k2.R_WL[link] @ p_L
