@@ -4,7 +4,7 @@ The same model file the RobotModel was read from is parsed again into a discrete
 `MultibodyPlant` (time step h = the plant's step, `discrete_contact_approximation = "sap"`,
 `contact_model = "point"`, sampled output ports) with its `SceneGraph`. Joint damping and the
 actuators (one per revolute joint, from the URDF transmissions) come from the model; gravity,
-friction and the terrain are the plant's arguments, as for `biped_drake.plant.ImpulsePlant`.
+friction and the terrain are the plant's arguments, as for `biped_drake.ImpulsePlant`.
 
 Contact at the same points as ImpulsePlant (DESIGN "Contact points"). The model's collision
 boxes are kept for display but excluded from every collision pair (a SceneGraph collision
@@ -47,9 +47,18 @@ separates at up to mu |v_t| ("gliding", Drake's DiscreteContactApproximation not
 launched at 1 m/s on mu = 0.5 hops 6.8 mm (ImpulsePlant: 8.2 mm; bound (mu v0)^2 / (2 g) =
 12.7 mm). A stuck contact creeps below 1e-4 m/s (SAP's friction regularization).
 
-The ground is the top face of a large box (`GROUND_SIZE`), not a HalfSpace (Drake warns per
-context that rigid half-spaces do not take part in deformable contact): the flat ground or
-the plane of a `Slope`. Other terrains (`Steps`) are not supported yet.
+The ground is the union of the terrain's boxes (`Terrain.boxes()` over
+`biped_drake.terrain.EXTENT`, x in [-2, 12] m, |y| <= 3 m, unless ``terrain_extent`` says
+otherwise), registered on the world body with the same proximity properties: their top faces
+are the terrain's surface and their vertical faces its risers and tile sides, so a point's
+penetration is the one ImpulsePlant computes from `Terrain.phi_and_normal`. Flat ground and a
+`Slope` are one large box each (200 m square, 1 m thick, top face the plane), not a HalfSpace
+(Drake warns per context that rigid half-spaces do not take part in deformable contact); a
+step or stairs one box per tread, tiles one per tile. SceneGraph's registration time grows
+with the square of the number of geometries (measured: 724 boxes of 0.1 m tiles build in
+0.5 s, 2884 of 0.05 m tiles in 14 s, plus 2 s per context), the step's time hardly (the
+broadphase only tests the boxes near the spheres). A terrain without boxes() (a user's own
+height field) is rejected.
 
 Joint position limits: ImpulsePlant ignores the model's joint limits, so by default they are
 removed here too (`joint_limits=False`) and only the contact model differs; pass True to let
@@ -82,11 +91,10 @@ from pydrake.geometry import (
     Box,
     CollisionFilterDeclaration,
     GeometrySet,
-    HalfSpace,
     ProximityProperties,
     Sphere,
 )
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -104,13 +112,12 @@ from pydrake.systems.framework import (
 from pydrake.systems.primitives import MatrixGain
 
 from biped_drake.dynamics import cross
-from biped_drake.terrain import Flat, Slope, Terrain
+from biped_drake.terrain import EXTENT, Flat, Terrain
 
 __all__ = ["DrakePlant", "relaxation_time_for_restitution"]
 
 POINT_STIFFNESS = 1.0e6  # [N/m] per contact point (module docstring)
 SPHERE_RADIUS = 1.0e-3  # [m] contact spheres at the candidate points
-GROUND_SIZE = (200.0, 200.0, 1.0)  # [m] the ground box; its top face is the terrain plane
 _MATCH_TOL = 1e-9  # [m] a registered sphere belongs to a RobotModel contact point
 
 
@@ -148,7 +155,7 @@ def _model_file(robot) -> Path:
     """Return the model file the RobotModel was parsed from."""
     path = getattr(robot, "model_file", None)
     if path is None:
-        raise TypeError(f"robot must be a biped_drake.robot.RobotModel, got {robot!r}")
+        raise TypeError(f"robot must be a biped_drake.RobotModel, got {robot!r}")
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"robot's model file not found: {path}")
@@ -258,13 +265,15 @@ class _PaperAdapter(LeafSystem):
 class DrakePlant(Diagram):
     """The robot on a discrete MultibodyPlant (SAP, point contact) with ImpulsePlant's ports.
 
-    robot: a `biped_drake.robot.RobotModel` (its model file is parsed again); time_step h [s]
+    robot: a `biped_drake.RobotModel` (its model file is parsed again); time_step h [s]
     > 0 (the MultibodyPlant's step); friction mu >= 0 (Coulomb, ground and soles); restitution
     e in [0, 1] (sets the default relaxation time, see the module docstring); gravity (3,)
-    [m/s^2] in W; terrain: `biped_drake.terrain.Flat` (default) or `Slope` (a plane).
-    point_stiffness k [N/m] > 0 and relaxation_time tau_d [s] >= 0 (None: from restitution)
-    of each contact point; sphere_radius [m] > 0; joint_limits: enforce the model's joint
-    position limits (default False, as ImpulsePlant); near_rigid_threshold: SAP's beta >= 0.
+    [m/s^2] in W; terrain: a `biped_drake.terrain.Terrain` with boxes() (default `Flat`),
+    whose boxes over terrain_extent ((x_min, x_max), (y_min, y_max)) [m] (default
+    `terrain.EXTENT`) are the ground's collision geometry. point_stiffness k [N/m] > 0 and
+    relaxation_time tau_d [s] >= 0 (None: from restitution) of each contact point;
+    sphere_radius [m] > 0; joint_limits: enforce the model's joint position limits (default
+    False, as ImpulsePlant); near_rigid_threshold: SAP's beta >= 0.
     """
 
     def __init__(
@@ -281,6 +290,7 @@ class DrakePlant(Diagram):
         sphere_radius: float = SPHERE_RADIUS,
         joint_limits: bool = False,
         near_rigid_threshold: float = 1.0,
+        terrain_extent=EXTENT,
     ):
         super().__init__()
         h = _positive("time_step", time_step, "s")
@@ -298,10 +308,12 @@ class DrakePlant(Diagram):
         terrain = Flat() if terrain is None else terrain
         if not isinstance(terrain, Terrain):
             raise TypeError(f"terrain must be a biped_drake.terrain.Terrain, got {terrain!r}")
-        if not isinstance(terrain, (Flat, Slope)):
+        try:
+            ground_boxes = terrain.boxes(terrain_extent)
+        except NotImplementedError:
             raise ValueError(
-                f"terrain {terrain!r} is not supported by DrakePlant (Flat or Slope only)"
-            )
+                f"terrain {terrain!r} has no boxes(): DrakePlant needs them as collision geometry"
+            ) from None
         k = _positive("point_stiffness", point_stiffness, "N/m")
         r = _positive("sphere_radius", sphere_radius, "m")
         beta = _positive("near_rigid_threshold", near_rigid_threshold, "-", allow_zero=True)
@@ -417,16 +429,17 @@ class DrakePlant(Diagram):
         ground_props = ProximityProperties()
         AddContactMaterial(properties=ground_props, point_stiffness=2.0 * k, friction=friction_mu)
         ground_props.AddProperty("material", "relaxation_time", 0.0)
-        if isinstance(terrain, Flat):
-            n_W, o_W = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, terrain.height0])
-        else:
-            n_W, o_W = terrain.normal(np.zeros(2)), terrain.origin
-        # A large box, not a HalfSpace: Drake warns, per context, that rigid half-spaces do
-        # not support deformable contact. Its top face is the terrain plane.
-        X_WG = HalfSpace.MakePose(n_W, o_W - 0.5 * GROUND_SIZE[2] * n_W)
-        ground = mbp.RegisterCollisionGeometry(
-            mbp.world_body(), X_WG, Box(*GROUND_SIZE), "ground", ground_props
-        )
+        # Boxes, not a HalfSpace: Drake warns, per context, that rigid half-spaces do not
+        # support deformable contact. Their union is the ground (module docstring).
+        ground = []
+        for i, ((R_WG, p_WG), size) in enumerate(ground_boxes):
+            X_WG = RigidTransform(RotationMatrix(R_WG), p_WG)
+            name = "ground" if len(ground_boxes) == 1 else f"ground_{i}"
+            ground.append(
+                mbp.RegisterCollisionGeometry(
+                    mbp.world_body(), X_WG, Box(*size), name, ground_props
+                )
+            )
         mbp.Finalize()
         own = set(point_of_geometry)
         parsed = [
@@ -438,7 +451,7 @@ class DrakePlant(Diagram):
         scene_graph.collision_filter_manager().Apply(
             CollisionFilterDeclaration()
             .ExcludeWithin(GeometrySet(parsed + spheres))
-            .ExcludeBetween(GeometrySet(parsed), GeometrySet([ground]))
+            .ExcludeBetween(GeometrySet(parsed), GeometrySet(ground))
         )
         self._check_same_model(mbp, robot, path)
 
@@ -488,7 +501,7 @@ class DrakePlant(Diagram):
         self.multibody_plant = mbp
         self.scene_graph = scene_graph
         self.contact_geometries = spheres
-        self.ground_geometry = ground
+        self.ground_geometries = ground  # GeometryIds of the terrain's boxes
         self._adapter = adapter
         self._mc = mc
 

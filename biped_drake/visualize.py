@@ -47,9 +47,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from biped_drake.control.plan import PLAN_P_LAND, PLAN_P_STANCE, PLAN_SIZE, PLAN_STANCE
 from biped_drake.gait import LEFT, RIGHT
-from biped_drake.systems import PLAN_P_LAND, PLAN_P_STANCE, PLAN_SIZE, PLAN_STANCE
-from biped_drake.terrain import Flat, Slope, Steps, Terrain
+from biped_drake.terrain import Flat, Slope, Terrain
 
 _log = logging.getLogger(__name__)
 
@@ -174,6 +174,43 @@ def _slab(meshcat, path, X_WG, lx, ly, thick, sink, tile) -> None:
     )
 
 
+_BOX_FACES = np.array(  # corner indices (bit 0: +x, bit 1: +y, bit 2: +z) of 5 box faces
+    [[4, 5, 7, 6], [1, 3, 7, 5], [0, 4, 6, 2], [2, 6, 7, 3], [0, 1, 5, 4]]  # +z +x -x +y -y
+)  # counter-clockwise seen from outside; the bottom (-z) is never seen
+_MAX_BOX_OBJECTS = 64  # more terrain boxes than this are drawn as one triangle mesh
+
+
+def _draw_boxes(meshcat, path, boxes, sink) -> None:
+    """Draw terrain boxes ((R_WB, p_WB), size) [m] lowered by sink [m]: few as Meshcat boxes
+    path/tread_<k> (k: the index in boxes), many as one colored mesh path/ground whose tops
+    are shaded by height (light: high) and sides darker."""  # noqa: D205
+    lower = np.array([0.0, 0.0, sink])
+    if len(boxes) <= _MAX_BOX_OBJECTS:
+        for k, ((R, p), size) in enumerate(boxes):
+            rgba = _TILE_LIGHT if k % 2 == 0 else _TILE_DARK
+            meshcat.SetTransform(f"{path}/tread_{k}", RigidTransform(RotationMatrix(R), p - lower))
+            meshcat.SetObject(f"{path}/tread_{k}/geom", Box(*size), Rgba(*rgba, 1.0))
+        return
+    R = np.array([b.pose[0] for b in boxes])  # (nb, 3, 3)
+    p = np.array([b.pose[1] for b in boxes]) - lower
+    half = 0.5 * np.array([b.size for b in boxes])
+    bits = (np.arange(8)[:, None] >> np.arange(3)) & 1  # (8, 3)
+    corners = p[:, None, :] + np.einsum("bij,bkj->bki", R, (2 * bits - 1) * half[:, None, :])
+    V = corners[:, _BOX_FACES.ravel(), :]  # (nb, 20, 3): 4 own vertices per face
+    base = 20 * np.arange(len(boxes))[:, None] + 4 * np.arange(5)[None, :]  # (nb, 5)
+    F = np.concatenate([np.stack([base, base + 1, base + 2]), np.stack([base, base + 2, base + 3])],
+                       axis=2).reshape(3, -1)  # fmt: skip
+    top = corners[:, 4:, 2].max(axis=1)
+    span = max(float(np.ptp(top)), 1e-9)
+    low, high = 0.7 * _TILE_DARK, np.minimum(1.15 * _TILE_LIGHT, 1.0)  # a wider range
+    shade = low + np.outer((top - top.min()) / span, high - low)
+    C = np.repeat(shade[:, None, :], 20, axis=1)
+    C[:, 4:, :] *= 0.8  # the sides
+    meshcat.SetTriangleColorMesh(
+        f"{path}/ground", V.reshape(-1, 3).T, F.astype(np.int32), C.reshape(-1, 3).T
+    )
+
+
 def draw_terrain(
     meshcat: Meshcat,
     terrain: Terrain | None = None,
@@ -181,11 +218,14 @@ def draw_terrain(
     path: str = TERRAIN,
     tile: float = 0.25,
 ) -> None:
-    """Draw the terrain's surface (Flat, Slope, Steps: boxes; others: a height mesh) in Meshcat.
+    """Draw the terrain in Meshcat: planes as checkered slabs, others from their boxes().
 
-    extent: ((x_min, x_max), (y_min, y_max)) [m] of the drawn area in W; tile [m]: the
-    checker size of planar ground (a scale for the eye). The surface is drawn 1 mm below the
-    true one so the soles resting on it do not flicker.
+    Flat and Slope: a slab whose top is the plane, checkered by tile [m] (a scale for the
+    eye). Other terrains: their `Terrain.boxes(extent)` (the collision geometry of
+    DrakePlant: flat tops, vertical risers and tile sides), at most 64 as Meshcat boxes
+    path/tread_<k>, more (tiles) as one mesh shaded by height; a terrain without boxes() as a
+    height mesh. extent: ((x_min, x_max), (y_min, y_max)) [m] of the drawn area in W. The
+    surface is drawn 1 mm below the true one so the soles resting on it do not flicker.
     """
     terrain = Flat() if terrain is None else terrain
     if not isinstance(terrain, Terrain):
@@ -201,9 +241,9 @@ def draw_terrain(
         X_WG = RigidTransform([cx, cy, terrain.height0])
         _slab(meshcat, f"{path}/ground", X_WG, lx, ly, thick, sink, tile)
         return
-    size = math.hypot(lx, ly)  # covers the extent at any direction
-    d = np.r_[terrain.direction, 0.0] if isinstance(terrain, (Slope, Steps)) else None
     if isinstance(terrain, Slope):
+        size = math.hypot(lx, ly)  # covers the extent at any direction
+        d = np.r_[terrain.direction, 0.0]
         n = terrain.normal(c_xy)
         x_ax = d - n * (d @ n)  # uphill, in the plane
         x_ax /= np.linalg.norm(x_ax)
@@ -211,25 +251,12 @@ def draw_terrain(
         X_WG = RigidTransform(R, np.r_[c_xy, float(terrain.height(c_xy))])
         _slab(meshcat, f"{path}/ground", X_WG, size, size, thick, sink, tile)
         return
-    if isinstance(terrain, Steps):
-        perp = np.array([-d[1], d[0], 0.0])
-        corners = np.array([[x0, y0], [x0, y1], [x1, y0], [x1, y1]]) @ terrain.direction
-        s0, s1 = float(corners.min()), float(corners.max())
-        k_max = terrain.count if terrain.count is not None else 2**31
-        k_end = int(np.clip(np.floor((s1 - terrain.start) / terrain.run) + 1, 0, k_max))
-        bottom = terrain.height0 + min(0.0, terrain.rise * k_end) - thick
-        edges = [s0] + [terrain.start + k * terrain.run for k in range(k_end)] + [s1]
-        yaw = RotationMatrix.MakeZRotation(math.atan2(d[1], d[0]))
-        offset = (c_xy @ perp[:2]) * perp
-        for k in range(k_end + 1):
-            a, b = max(edges[k], s0), edges[k + 1]
-            if b <= a:
-                continue
-            top = terrain.height0 + k * terrain.rise - sink
-            h = max(top - bottom, 1e-3)
-            c = 0.5 * (a + b) * d + offset + np.array([0.0, 0.0, top - 0.5 * h])
-            meshcat.SetTransform(f"{path}/tread_{k}", RigidTransform(yaw, c))
-            meshcat.SetObject(f"{path}/tread_{k}/geom", Box(b - a, size, h), _GROUND_RGBA)
+    try:
+        boxes = terrain.boxes(((x0, x1), (y0, y1)))
+    except NotImplementedError:
+        boxes = None
+    if boxes is not None:
+        _draw_boxes(meshcat, path, boxes, sink)
         return
     # Any other terrain: a height-field triangle mesh on a 5 cm grid.
     nx, ny = max(int(lx / 0.05), 2) + 1, max(int(ly / 0.05), 2) + 1

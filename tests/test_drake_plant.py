@@ -18,7 +18,7 @@ from biped_drake import model_path
 from biped_drake.drake_plant import DrakePlant, relaxation_time_for_restitution
 from biped_drake.plant import ImpulsePlant
 from biped_drake.robot import RobotModel
-from biped_drake.terrain import Slope, Steps
+from biped_drake.terrain import Slope, Terrain, terrain_from_spec
 
 h = 2.0**-10  # [s], exact in binary (DESIGN, drake#15021)
 G = 9.81  # [m/s^2]
@@ -396,6 +396,84 @@ def test_relaxation_time_for_restitution():
         relaxation_time_for_restitution(1.5, k, m)
 
 
+class _NoBoxes(Terrain):
+    """A user's own height field, without boxes(): DrakePlant cannot collide with it."""
+
+    def height(self, p_xy):
+        return np.zeros(np.shape(p_xy)[:-1])
+
+    def normal(self, p_xy):
+        return np.broadcast_to([0.0, 0.0, 1.0], np.shape(p_xy)[:-1] + (3,))
+
+    def phi_and_normal(self, p_W):
+        p = np.asarray(p_W, dtype=float)
+        return p[..., 2], self.normal(p[..., :2])
+
+
+# ---------------------------------------------------------------------- terrain
+def _raised_tread(spec):
+    """The terrain of spec and a box center (x, y) [m] above a raised tread or tile of it."""
+    terrain = terrain_from_spec(spec)
+    if spec.startswith("step"):
+        return terrain, (terrain.start + 0.3, 0.0)  # the 0.2 m long box well on the tread
+    # the first tile of the row y in [0, 0.3) higher than 1 cm; the box fits in it (0.05 m
+    # margin along x, 0.1 m along y)
+    S = terrain.size
+    xc = terrain.start + S * (np.arange(20) + 0.5)
+    heights = terrain.height(np.c_[xc, np.full(20, 0.5 * S)])
+    return terrain, (xc[int(np.argmax(heights > 0.01))], 0.5 * S)
+
+
+@pytest.mark.parametrize("spec", ["step:0.05", "tiles:0.03,0.3,1"])
+def test_box_rests_on_a_raised_tread_on_both_plants(box, spec):
+    """A box dropped 1 cm onto a raised tread (a step, a tile) rests on it at its height.
+
+    ImpulsePlant's sole rests at its penetration slop below the tread (measured 1.0000e-4 m),
+    SAP's at the static deflection m g / (4 k) = 2.45e-6 m (measured 2.453e-6 m).
+    """
+    terrain, (bx, by) = _raised_tread(spec)
+    top = float(terrain.height(np.array([bx, by])))
+    assert top > 0.01  # raised above the ground before it
+    x0 = box.neutral_configuration(p_B=(bx, by, top + HALF_HEIGHT + 0.01))
+    impulse = ImpulsePlant(box, time_step=h, terrain=terrain)
+    drake = DrakePlant(box, time_step=h, terrain=terrain)
+    for plant, depth, tol in (
+        (impulse, impulse.slop, 1e-9),  # the slop, to the correction's convergence
+        (drake, box.total_mass * G / (4 * K), 1e-8),  # a linear spring: SAP's tolerance
+    ):
+        t, x, v, _, _ = simulate(plant, x0, np.zeros(6), 1.0)
+        late = t >= 0.6
+        sole = x[late, 2] - HALF_HEIGHT  # the bottom face's height (A_B stays I)
+        np.testing.assert_allclose(sole, top - depth, rtol=0, atol=tol)
+        np.testing.assert_allclose(x[late, :2], np.tile([bx, by], (late.sum(), 1)), atol=1e-9)
+        assert np.abs(v[late]).max() < 1e-6  # at rest (measured 7e-10 on SAP)
+
+
+@pytest.mark.parametrize("spec", ["flat", "slope:10", "side-slope:-5", "stairs:0.05,0.3",
+                                  "hole:0.05,0.2", "tiles:0.02,0.2,4"])  # fmt: skip
+def test_ground_geometry_is_the_terrains_boxes(box, spec):
+    """The ground is the terrain's boxes, filtered against the model's boxes, not its spheres."""
+    terrain = terrain_from_spec(spec)
+    plant = DrakePlant(box, time_step=h, terrain=terrain)
+    boxes = terrain.boxes()
+    inspector = plant.scene_graph.model_inspector()
+    assert len(plant.ground_geometries) == len(boxes)
+    for gid, ((R, p), size) in zip(plant.ground_geometries, boxes, strict=True):
+        shape = inspector.GetShape(gid)
+        np.testing.assert_array_equal([shape.width(), shape.depth(), shape.height()], size)
+        X = inspector.GetPoseInFrame(gid)
+        np.testing.assert_allclose(X.rotation().matrix(), R, atol=1e-15)
+        np.testing.assert_array_equal(X.translation(), p)
+    mbp = plant.multibody_plant
+    own = set(g.get_value() for g in plant.contact_geometries)
+    parsed = [g for g in mbp.GetCollisionGeometriesForBody(mbp.GetBodyByName("box"))
+              if g.get_value() not in own]  # fmt: skip
+    assert parsed
+    for g in plant.ground_geometries[:50]:
+        assert all(inspector.CollisionFiltered(a, g) for a in parsed)
+        assert not any(inspector.CollisionFiltered(a, g) for a in plant.contact_geometries)
+
+
 @pytest.mark.parametrize(
     "kwargs, exc, match",
     [
@@ -408,7 +486,8 @@ def test_relaxation_time_for_restitution():
         (dict(time_step="1e-3"), TypeError, "time_step"),
         (dict(gravity=(0.0, 0.0)), ValueError, "gravity"),
         (dict(terrain="flat"), TypeError, "terrain"),
-        (dict(terrain=Steps(0.05, 0.3)), ValueError, "terrain"),
+        (dict(terrain=_NoBoxes()), ValueError, "terrain"),
+        (dict(terrain_extent=((1.0, 0.0), (0.0, 1.0))), ValueError, "extent"),
         (dict(point_stiffness=0.0), ValueError, "point_stiffness"),
         (dict(relaxation_time=-1e-3), ValueError, "relaxation_time"),
         (dict(sphere_radius=0.0), ValueError, "sphere_radius"),
