@@ -89,8 +89,9 @@ def per_call_times(cases: dict, calls: int, batches: int, batch_time: float) -> 
 
 def bench_model(name: str, num_states: int, batches: int, batch_time: float, seed: int) -> dict:
     """Return {label: per-call times [s]} for one model, ours and Drake's."""
-    from biped_drake import dynamics, model_path
-    from biped_drake.robot import RobotModel
+    from biped_drake import model_path
+    from biped_drake.model import dynamics
+    from biped_drake.model.robot import RobotModel
 
     robot = RobotModel.from_file(model_path(name))
     tree, plant, ctx = robot.tree, robot.plant, robot.plant_context
@@ -293,7 +294,8 @@ def main(argv=None) -> int:
 
     from importlib.metadata import version
 
-    from biped_drake import dynamics, model_path
+    from biped_drake import model_path
+    from biped_drake.model import dynamics
 
     for m in args.models:
         try:

@@ -1,7 +1,7 @@
 """Benchmark: wall time per plant step, ImpulsePlant vs DrakePlant (MultibodyPlant, SAP), one run.
 
 Standing: the biped (models/biped20.urdf) stands on flat ground from rest under a joint PD
-hold at zero angles (Kp 150 N m/rad, Kd 1 N m s/rad: `biped_drake.verify.add_joint_pd`, one
+hold at zero angles (Kp 150 N m/rad, Kd 1 N m s/rad: `biped_drake.sim.joint_pd.add_joint_pd`, one
 C++ AffineSystem on the paper state, wired identically to both plants), at the same time
 step (2^-10 s), with the same contact points (the 8 sole corners per foot; DrakePlant puts
 1 mm spheres at them) and the same friction (0.8). Walking (unless --no-walk): the default
@@ -36,10 +36,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from biped_drake import model_path
-from biped_drake.drake_plant import DrakePlant
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.verify import add_joint_pd
+from biped_drake.model.robot import RobotModel
+from biped_drake.sim.drake_plant import DrakePlant
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.sim.joint_pd import add_joint_pd
 
 H = 2.0**-10  # [s]
 KP, KD = 150.0, 1.0  # [N m/rad], [N m s/rad]: Kd h / I < 2 on the lightest joint
@@ -68,8 +68,8 @@ def standing_simulator(robot, plant):
 
 def walking_simulator(kind: str):
     """Return (simulator, plant) of the default walking diagram on plant `kind`, initialized."""
+    from biped_drake import build_walking_diagram
     from biped_drake.config import WalkConfig
-    from biped_drake.diagram import build_walking_diagram
 
     config = WalkConfig()
     config.plant = kind

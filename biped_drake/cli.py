@@ -5,7 +5,7 @@
                             [--meshcat] [--plant {impulse,drake}] [--no-figures]
 
 Builds a WalkConfig (defaults = the paper's values; ``--config`` YAML first, then the flags
-override it), runs ``biped_drake.diagram.run_walk(config, out_dir, progress=...)`` with a
+override it), runs ``biped_drake.run_walk(config, out_dir, progress=...)`` with a
 one-line progress indicator on stderr, writes the results folder (log.npz, summary.json,
 config.yaml, figures) and prints the summary table on stdout.
 
@@ -191,8 +191,8 @@ def load_robot(config, flag_given: bool = True):
     Raises UsageError naming the file and the cause for every model problem (missing,
     a folder, empty, malformed, zero masses, not two feet).
     """
-    from biped_drake.legs import find_legs
-    from biped_drake.robot import RobotModel
+    from biped_drake.model.legs import find_legs
+    from biped_drake.model.robot import RobotModel
 
     where = "argument --model: " if flag_given else "model: "
     path = config.model_file()
@@ -302,17 +302,6 @@ class Progress:
             self.stream.flush()
 
 
-def _load_run_walk():
-    """Return biped_drake.diagram.run_walk; raise RuntimeError if that module is absent."""
-    try:
-        from biped_drake.diagram import run_walk
-    except ModuleNotFoundError as err:
-        if err.name != "biped_drake.diagram":
-            raise
-        raise RuntimeError("biped_drake.diagram is not available (the walking diagram)") from None
-    return run_walk
-
-
 _ENDED = {
     "fell": "the robot fell at t = {t:.3f} s: {reason}",
     "stopped": "the run stopped at t = {t:.3f} s: {reason}",
@@ -341,7 +330,7 @@ def walk_main(argv=None, *, run_walk=None, prog: str = "walk") -> int:
     progress = Progress(config.duration)
     try:
         if run_walk is None:
-            run_walk = _load_run_walk()
+            from biped_drake.walking.run import run_walk
         result = run_walk(
             config,
             out,

@@ -106,6 +106,38 @@ class GaitSchedule:
         return Phase(k, stance, stance, m, local == 0)
 
 
+class TickPhases:
+    """Per-tick gait lookups without building a `Phase`: the schedule's support code and
+    step starts repeat every two steps from the start tick (the stance feet alternate)."""
+
+    def __init__(self, schedule: GaitSchedule):
+        self.time_step = schedule.time_step
+        self.start = schedule.start_ticks
+        self.step_ticks = schedule.step_ticks
+        self.cycle = 2 * schedule.step_ticks
+        self.support_before = schedule.phase(self.start - 1).support
+        self.support_cycle = [schedule.phase(self.start + i).support for i in range(self.cycle)]
+
+    def tick(self, t: float) -> int:
+        """Return the tick index of time t [s] (as `GaitSchedule.tick`)."""
+        return int(round(t / self.time_step))
+
+    def support(self, n: int) -> int:
+        """Return `GaitSchedule.phase(n).support`."""
+        if n < self.start:
+            return self.support_before
+        return self.support_cycle[(n - self.start) % self.cycle]
+
+    def step_start(self, n: int) -> bool:
+        """Return `GaitSchedule.phase(n).step_start`."""
+        return n >= self.start and (n - self.start) % self.step_ticks == 0
+
+    def due(self, n: int, control_ticks: int) -> bool:
+        """Return True if an upper-layer update at tick n is due: n is a control tick (a
+        multiple of control_ticks) or the support changes at tick n + 1."""
+        return n % control_ticks == 0 or self.support(n + 1) != self.support(n)
+
+
 def quintic(p0, v0, a0, p1, v1, a1, duration, t):
     """Return (p, v, a) at t [s] of the quintic from (p0, v0, a0) at 0 to (p1, v1, a1)."""
     T = float(duration)

@@ -25,10 +25,11 @@ __all__ = ["main", "precompile"]
 
 def precompile(duration: float = 2.0) -> float:
     """Run the kernels' code paths once; return the wall time it took [s]."""
-    from biped_drake import diagram, model_path
+    from biped_drake import model_path
     from biped_drake.config import WalkConfig
-    from biped_drake.plant import ImpulsePlant
-    from biped_drake.robot import RobotModel
+    from biped_drake.model.robot import RobotModel
+    from biped_drake.sim.impulse_plant import ImpulsePlant
+    from biped_drake.walking.run import run_walk
 
     start = time.perf_counter()
     rng = np.random.default_rng(0)
@@ -64,7 +65,7 @@ def precompile(duration: float = 2.0) -> float:
     up = np.tile([0.0, 0.0, 1.0], (low.size, 1))
     solver.solve(box.mass_matrix(x), J, up, v, dfb, None, box.contact_links[low], corners[low])
     # the walk itself (its logger output and figures are not needed)
-    diagram.run_walk(WalkConfig(duration=duration))
+    run_walk(WalkConfig(duration=duration))
     return time.perf_counter() - start
 
 

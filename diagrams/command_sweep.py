@@ -20,9 +20,9 @@ import itertools
 import sys
 import time
 
-from biped_drake import diagram
 from biped_drake.cli import ScriptParser, nonnegative, positive
 from biped_drake.config import ConfigError, WalkConfig
+from biped_drake.walking.run import run_walk
 
 PLANTS = ("impulse", "drake")
 
@@ -77,7 +77,7 @@ def main(argv=None) -> int:
     print(f"{'plant':8s} {'v [m/s]':>8s} {'T [s]':>6s}  {'speed':>7s} {'COM RMS':>8s}"
           f" {'ZMP min':>8s} {'drift':>7s}  result")  # fmt: skip
     for config in configs:
-        m = diagram.run_walk(config).metrics
+        m = run_walk(config).metrics
         failed = acceptance(m, config.gait.velocity)
         passed += not failed
         if m["zmp_margin_min"] is not None:

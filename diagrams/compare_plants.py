@@ -2,9 +2,9 @@
 """Contact-model study: drop, slide and walk on ImpulsePlant and on DrakePlant (SAP).
 
 The same robot, time step (2^-10 s), friction and contact points (the collision-box
-vertices) on the paper's impulse-contact simulator (`biped_drake.plant.ImpulsePlant`: rigid
+vertices) on the paper's impulse-contact simulator (`biped_drake.ImpulsePlant`: rigid
 contact, velocity-level Coulomb cone, restitution lambda) and on Drake's MultibodyPlant with
-SAP (`biped_drake.drake_plant.DrakePlant`: compliant point contact, k = 1e6 N/m per point,
+SAP (`biped_drake.DrakePlant`: compliant point contact, k = 1e6 N/m per point,
 regularized friction, restitution modeled by a relaxation time). Four experiments:
 
 - drop: the box (models/box.urdf) from --box-drop m and the biped (models/biped20.urdf,
@@ -32,7 +32,6 @@ and prints the tables. Exit status 0; 2 for bad arguments (a one-line error).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import math
 import sys
@@ -46,9 +45,10 @@ from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, Vecto
 
 from biped_drake import model_path
 from biped_drake.cli import ScriptParser, nonnegative, positive
-from biped_drake.drake_plant import DrakePlant
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
+from biped_drake.model.robot import RobotModel
+from biped_drake.sim.drake_plant import DrakePlant
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.walking.compare import metrics_table, walk_metrics
 
 H = 2.0**-10  # [s] the plants' time step (WalkConfig's default)
 G = 9.81  # [m/s^2]
@@ -57,15 +57,6 @@ PD_KP = 300.0  # [N m/rad] biped joint PD hold; kd per joint: critically damped
 SETTLE_TOL = 1e-4  # [m] settled: stays within this of the final height
 STOP_SPEED = 1e-4  # [m/s] stopped (SAP's regularized friction creeps below this)
 PLANTS = {"impulse": ImpulsePlant, "drake": DrakePlant}
-
-
-def _load_walk_benchmark():
-    """Import benchmarks/walk.py (its walk metrics and make_plant patch) as a module."""
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "walk.py"
-    spec = importlib.util.spec_from_file_location("_walk_benchmark", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def make_plant(name: str, robot, **kwargs):
@@ -360,16 +351,14 @@ def main(argv=None) -> int:
 
     walks = {}
     if args.walk_duration > 0:
-        bench = _load_walk_benchmark()
-        how = bench.ensure_drake_plant()
         metrics = {}
         for name in PLANTS:
-            walks[name], metrics[name] = bench.walk(name, args.walk_duration, biped)
+            walks[name], metrics[name] = walk_metrics(name, args.walk_duration, biped)
         ratio = metrics["impulse"]["wall_time"] / metrics["drake"]["wall_time"]
         tables.append(
-            f"Walk ({args.walk_duration:g} s, WalkConfig defaults; drake plant {how}):\n\n"
+            f"Walk ({args.walk_duration:g} s, WalkConfig defaults):\n\n"
             + "```\n"
-            + bench.table(metrics)
+            + metrics_table(metrics)
             + f"\n\nwall-time ratio impulse / drake = {ratio:.3f}\n```"
         )
         results["walk"] = {

@@ -1,11 +1,11 @@
 """Drop demo: the box and the biped dropped on flat ground, ImpulsePlant vs MultibodyPlant SAP.
 
 Each model is dropped from rest with its lowest contact point at --height above the ground,
-once on the paper's ImpulsePlant and once on `biped_drake.drake_plant.DrakePlant` (a
+once on the paper's ImpulsePlant and once on `biped_drake.DrakePlant` (a
 discrete MultibodyPlant with Drake's SAP solver behind the same ports) at the same time
 step, touching the ground at the same points (small spheres at the robot's collision-box
 vertices) with the same friction. The biped holds its joints at zero with the same joint PD
-on the paper state (`biped_drake.verify.add_joint_pd`, Kp 150 N m/rad, Kd 1 N m s/rad) on
+on the paper state (`biped_drake.sim.joint_pd.add_joint_pd`, Kp 150 N m/rad, Kd 1 N m s/rad) on
 both plants. Printed side by side: the base height at the end ("settle height"), the time
 after which it stays within 0.1 mm of that ("settle time") and the wall time of the
 simulation. With --meshcat both runs are recorded to Drake's Meshcat (the SAP run shifted
@@ -28,10 +28,10 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
 
 from biped_drake import model_path
-from biped_drake.drake_plant import DrakePlant
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.verify import add_joint_pd
+from biped_drake.model.robot import RobotModel
+from biped_drake.sim.drake_plant import DrakePlant
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.sim.joint_pd import add_joint_pd
 
 KP, KD = 150.0, 1.0  # [N m/rad], [N m s/rad]: stable under explicit Euler (see tests)
 SETTLE_TOL = 1e-4  # [m]

@@ -27,12 +27,12 @@ DEFAULT_OUT = Path(__file__).resolve().parent / "walking_diagram.svg"
 
 def graphviz_text(max_depth: int | None = None, with_visualization: bool = False) -> str:
     """Return the GraphViz source of the default walking diagram."""
+    from biped_drake import build_walking_diagram
     from biped_drake.config import WalkConfig
-    from biped_drake.diagram import build_walking_diagram
 
     meshcat = None
     if with_visualization:
-        from biped_drake.visualize import make_meshcat
+        from biped_drake.viz.meshcat import make_meshcat
 
         meshcat = make_meshcat(port=0)
     wd = build_walking_diagram(WalkConfig(), meshcat=meshcat)

@@ -178,7 +178,7 @@ def main(argv=None) -> int:
     try:
         args = build_parser().parse_args(argv)
         path = resolve_model(args.model)
-        from biped_drake.robot import RobotModel
+        from biped_drake.model.robot import RobotModel
 
         robot = RobotModel.from_file(path)
     except UsageError as e:

@@ -20,10 +20,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from biped_drake import model_path
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.terrain import Flat
-from biped_drake.visualize import add_visualization, draw_terrain, make_meshcat
+from biped_drake.model.robot import RobotModel
+from biped_drake.model.terrain import Flat
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.viz.meshcat import add_visualization, draw_terrain, make_meshcat
 
 Image = pytest.importorskip("PIL.Image", reason="Pillow (a matplotlib dependency) is needed")
 

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
-from biped_drake import contact
 from biped_drake.contact import (
     ImpulseSolver,
     contact_frames,
@@ -20,7 +19,8 @@ from biped_drake.contact import (
     point_twist_rows,
     solve_impulse,
 )
-from biped_drake.terrain import Flat, Slope
+from biped_drake.contact import solver as contact
+from biped_drake.model.terrain import Flat, Slope
 
 M = 1.0  # [kg], models/box.urdf
 A, B, C = 0.2, 0.1, 0.05  # [m] box size
@@ -425,7 +425,7 @@ def test_bad_groups(groups, p_W, match):
 @pytest.fixture(scope="module")
 def biped():
     from biped_drake import model_path
-    from biped_drake.robot import RobotModel
+    from biped_drake.model.robot import RobotModel
 
     return RobotModel.from_file(model_path("biped20.urdf"))
 

@@ -1,6 +1,5 @@
 """DrakePlant (issue 6): MultibodyPlant (SAP) behind ImpulsePlant's ports; closed-form contact."""
 
-import importlib.util
 import math
 import subprocess
 import sys
@@ -15,10 +14,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, VectorLogSink
 
 from biped_drake import model_path
-from biped_drake.drake_plant import DrakePlant, relaxation_time_for_restitution
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.terrain import Slope, Terrain, terrain_from_spec
+from biped_drake.model.robot import RobotModel
+from biped_drake.model.terrain import Slope, Terrain, terrain_from_spec
+from biped_drake.report.metrics import foot_slip
+from biped_drake.sim.drake_plant import DrakePlant, relaxation_time_for_restitution
+from biped_drake.sim.impulse_plant import ImpulsePlant
 
 h = 2.0**-10  # [s], exact in binary (DESIGN, drake#15021)
 G = 9.81  # [m/s^2]
@@ -525,16 +525,8 @@ def test_scripts_reject_bad_flags_in_one_line(script, args):
     assert proc.stdout == ""
 
 
-def _walk_benchmark():
-    spec = importlib.util.spec_from_file_location("_walk_benchmark", REPO / SCRIPTS[0])
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_foot_slip_metric(biped):
     """foot_slip: the largest horizontal drift of a loaded, supporting sole within a phase."""
-    bench = _walk_benchmark()
     T = 10
     mg = biped.total_mass * G
     support = np.array([0, 0, 1, 1, 1, 0, 2, 2, 2, 0])  # double, right, double, left, double
@@ -547,10 +539,10 @@ def test_foot_slip_metric(biped):
     wr[:, 2] = np.where(np.isin(support, (0, 1)), 0.5 * mg, 0.0)
     wl[:, 2] = np.where(np.isin(support, (0, 2)), 0.5 * mg, 0.0)
     wl[5, 2] = 0.0  # the left lands at sample 6: unloaded at 5, so no phase spans the swing
-    m = bench.foot_slip(
+    m = foot_slip(
         {"support": support, "foot_right": right, "foot_left": left,
          "wrench_right": wr, "wrench_left": wl},
-        biped,
+        biped.total_mass,
     )  # fmt: skip
     assert m["foot_slip_max"] == pytest.approx(0.003, abs=1e-15)
     # phases [start, stop): right [0, 6) 3 mm and [9, 10) 0; left [0, 2) 0 and [6, 10) 2 mm

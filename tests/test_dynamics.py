@@ -1,4 +1,4 @@
-"""The fast paths of biped_drake.dynamics against plain references, and diagrams/robot_info.py.
+"""Fast paths of biped_drake.model.dynamics against plain references; diagrams/robot_info.py.
 
 tests/test_robot.py checks H, b, g, u, K and the COM against MultibodyPlant; these tests pin
 the pieces of the compiled kernels (link poses from the Rodrigues joint-transform constants,
@@ -17,9 +17,10 @@ import pytest
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 
-from biped_drake import dynamics, model_path
+from biped_drake import model_path
 from biped_drake import rotation as rot
-from biped_drake.robot import RobotModel
+from biped_drake.model import dynamics
+from biped_drake.model.robot import RobotModel
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT_INFO = ROOT / "diagrams" / "robot_info.py"

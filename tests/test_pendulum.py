@@ -1,11 +1,11 @@
-"""Tests of the DIPM foot-placement math (paper Eqs 37-44) in biped_drake.pendulum."""
+"""Tests of the DIPM foot-placement math (paper Eqs 37-44) in biped_drake.control.dipm."""
 
 from math import comb
 
 import numpy as np
 import pytest
 
-from biped_drake.pendulum import (
+from biped_drake.control.dipm import (
     FootPlacementPlanner,
     PeriodicGait,
     dipm_matrices,
@@ -14,9 +14,6 @@ from biped_drake.pendulum import (
     lipm_state,
     placement_gains,
     printed_gains,
-    swing_acceleration,
-    swing_position,
-    swing_velocity,
 )
 
 G = 9.81  # [m/s^2]
@@ -550,75 +547,12 @@ def test_planner_bad_measurement():
             planner.next_landing(*args)
 
 
-# ------------------------------------------------------------------------- swing foot
-
-
-P0 = np.array([0.0, -0.08, 0.0])
-P1 = np.array([0.3, -0.08, 0.0])
-
-
-def test_swing_endpoints_and_apex():
-    """Swing starts at p_start, ends at p_end, and peaks at height h at m = 0.5 (level ground)."""
-    np.testing.assert_array_equal(swing_position(P0, P1, 0.04, 0.0), P0)
-    np.testing.assert_allclose(swing_position(P0, P1, 0.04, 1.0), P1, atol=1e-15)
-    apex = swing_position(P0, P1, 0.04, 0.5)
-    np.testing.assert_allclose(apex, [0.15, -0.08, 0.04], atol=1e-15)
-    m = np.linspace(0.0, 1.0, 1001)
-    z = swing_position(P0, P1, 0.04, m)[:, 2]
-    assert np.argmax(z) == 500 and z.max() == pytest.approx(0.04, abs=1e-15)
-    # Unequal start/end heights (a step): midpoint height is their mean plus h.
-    up = P1 + [0.0, 0.0, 0.05]
-    assert swing_position(P0, up, 0.04, 0.5)[2] == pytest.approx(0.025 + 0.04, abs=1e-15)
-    assert swing_position(P0, P1, 0.04, m).shape == (1001, 3)
-
-
-def test_swing_zero_velocity_at_ends():
-    """Swing velocity (all axes, even with a height change) is zero at liftoff and touchdown."""
-    up = P1 + [0.1, 0.05, 0.05]
-    for m in (0.0, 1.0):
-        np.testing.assert_allclose(swing_velocity(P0, up, 0.04, m, 0.4), 0.0, atol=1e-15)
-
-
-def test_swing_derivatives_by_finite_differences():
-    """Swing velocity and acceleration equal central differences in time of position/velocity."""
-    rng = np.random.default_rng(21)
-    p0, p1 = rng.normal(0.0, 0.2, (2, 3))
-    d, h = 0.4, 0.05  # duration [s], height [m]
-    m = np.linspace(0.01, 0.99, 99)
-    dt = 1e-6
-    dm = dt / d
-    pos = lambda mm: swing_position(p0, p1, h, mm)  # noqa: E731
-    vel = lambda mm: swing_velocity(p0, p1, h, mm, d)  # noqa: E731
-    # Truncation dt^2/6 |p'''| ~ 1e-12/6 * (2 pi / d)^3 * 0.2 ~ 1e-10; rounding eps/dt ~ 2e-10.
-    np.testing.assert_allclose((pos(m + dm) - pos(m - dm)) / (2 * dt), vel(m), atol=1e-8)
-    np.testing.assert_allclose(
-        (vel(m + dm) - vel(m - dm)) / (2 * dt), swing_acceleration(p0, p1, h, m, d), atol=1e-6
-    )
-
-
-@pytest.mark.parametrize(
-    "args, name",
-    [((P0[:2], P1, 0.04, 0.5), "p_start"), ((P0, [0, 0, np.nan], 0.04, 0.5), "p_end"),
-     ((P0, P1, -0.01, 0.5), "height"), ((P0, P1, 0.04, 1.01), "m"), ((P0, P1, 0.04, -0.1), "m"),
-     ((P0, P1, 0.04, np.nan), "m"), ((P0, P1, 0.04, np.zeros((2, 2))), "m")],
-)  # fmt: skip
-def test_swing_bad_input(args, name):
-    """Swing helpers reject wrong shapes, negative height and m outside [0, 1]."""
-    for fn, extra in ((swing_position, ()), (swing_velocity, (0.4,)), (swing_acceleration, (0.4,))):
-        with pytest.raises(ValueError, match=name):
-            fn(*args, *extra)
-    with pytest.raises(ValueError, match="duration"):
-        swing_velocity(P0, P1, 0.04, 0.5, 0.0)
-    with pytest.raises(ValueError, match="duration"):
-        swing_acceleration(P0, P1, 0.04, 0.5, -1.0)
-
-
 # ------------------------------------------------------------------------- ramped gait
 
 
 def test_ramped_gait_is_an_exact_dipm_trajectory():
     """Each ramped command reaches the next one by Eq 37 exactly, and ends on the orbit."""
-    from biped_drake.pendulum import RampedGait
+    from biped_drake.control.dipm import RampedGait
 
     gait = RampedGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0, ramp_steps=3)
     orbit = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0)
@@ -642,7 +576,7 @@ def test_ramped_gait_is_an_exact_dipm_trajectory():
 
 def test_ramped_gait_without_ramp_is_the_periodic_gait():
     """ramp_steps = 0 gives PeriodicGait's commands and reference; bad ramp_steps raise."""
-    from biped_drake.pendulum import RampedGait
+    from biped_drake.control.dipm import RampedGait
 
     gait = RampedGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0, ramp_steps=0)
     orbit = PeriodicGait(OMEGA, T, velocity=0.3, step_width=0.16, t0=1.0)

@@ -9,9 +9,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, ConstantVectorSource, VectorLogSink
 
 from biped_drake import contact, model_path
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.terrain import Flat, Slope
+from biped_drake.model.robot import RobotModel
+from biped_drake.model.terrain import Flat, Slope
+from biped_drake.sim.impulse_plant import ImpulsePlant
 
 h = 2.0**-10  # [s], exact in binary (DESIGN, drake#15021)
 G = 9.81  # [m/s^2]
@@ -562,7 +562,7 @@ def test_flat_fast_path_matches_generic_terrain(box, tmp_path):
 
 def test_box_slides_into_a_riser_and_stops(box):
     """Steps terrain: a box sliding into a riser (horizontal normal) is stopped by it."""
-    from biped_drake.terrain import Steps
+    from biped_drake.model.terrain import Steps
 
     steps = Steps(rise=0.1, run=1.0, start=0.3)  # a wall 0.1 m high at x = 0.3
     plant = ImpulsePlant(box, time_step=h, terrain=steps, friction=0.2)

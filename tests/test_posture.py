@@ -1,4 +1,4 @@
-"""Tests of biped_drake.posture: Eq 16 feedback and the foot-wrench QP of Eqs 17-36.
+"""Tests of biped_drake.control.posture: Eq 16 feedback and the foot-wrench QP of Eqs 17-36.
 
 References are independent of the module: the paper's A' (Eq 29) and K~ (Eq 14) typed out
 here, Drake's AngleAxis and SpatialForce, closed-loop simulations, corner-force centers of
@@ -16,8 +16,8 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.solvers import ClarabelSolver, MathematicalProgramResult
 
-from biped_drake import posture
-from biped_drake.posture import (
+from biped_drake.control import posture
+from biped_drake.control.posture import (
     FOOT_HALF_LENGTH,
     FOOT_HALF_WIDTH,
     FootWrenchQP,
@@ -788,7 +788,7 @@ def test_qp_failure_falls_back_and_reports(clarabel_qp, monkeypatch, caplog):
     monkeypatch.setattr(qp, "_solver", _FailingSolver())
     u = np.array([50.0, 0.0, WEIGHT, 0.0, 0.0, 0.0])
     r_R, r_L = np.array([0.05, -0.1, -0.6]), np.array([-0.05, 0.1, -0.6])
-    with caplog.at_level(logging.WARNING, logger="biped_drake.posture"):
+    with caplog.at_level(logging.WARNING, logger="biped_drake.control.posture"):
         f = qp.solve(u, r_R, r_L, True, True)
     assert qp.num_failures == 1 and qp.last_info.used_fallback and not qp.last_info.success
     assert "solver failed" in caplog.text
@@ -804,7 +804,7 @@ def test_qp_real_solver_failure_is_reported(clarabel_qp, caplog):
     qp = clarabel_qp
     qp._options.SetOption(ClarabelSolver.id(), "max_iter", 1)  # private: inject a failure
     u = INFEASIBLE["friction_double"][0]
-    with caplog.at_level(logging.WARNING, logger="biped_drake.posture"):
+    with caplog.at_level(logging.WARNING, logger="biped_drake.control.posture"):
         f = qp.solve(u, R_RIGHT, R_LEFT, True, True)
     assert qp.num_failures == 1 and qp.last_info.used_fallback
     assert qp.last_info.status == "MaxIterations"
@@ -1027,7 +1027,7 @@ def test_active_set_layer_failure_path_uses_program_and_fallback(monkeypatch, ca
     qp = FootWrenchQP(mu=MU, mu_yaw=MU_YAW, eps=0.0)
     monkeypatch.setattr(qp, "_solver", _FailingSolver())
     u = np.array([50.0, 0.0, WEIGHT, 0.0, 0.0, 0.0])
-    with caplog.at_level(logging.WARNING, logger="biped_drake.posture"):
+    with caplog.at_level(logging.WARNING, logger="biped_drake.control.posture"):
         f = qp.solve(u, R_RIGHT, R_LEFT, True, True)
     assert qp.num_failures == 1 and qp.last_info.used_fallback and "solver failed" in caplog.text
     np.testing.assert_array_equal(f, qp.fallback_distribution(u, R_RIGHT, R_LEFT, True, True))

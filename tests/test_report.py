@@ -8,6 +8,7 @@ import pytest
 
 from biped_drake import report
 from biped_drake.config import GaitConfig, WalkConfig, load_config
+from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
 
 DT = 2.0**-7  # [s] sample period, exact in binary so every event time below is exact
 T_STEP = 0.5  # [s] step period of the synthetic gait
@@ -38,9 +39,9 @@ def synthetic_log(duration=10.0, n_joints=2):
     t = np.arange(n + 1) * DT
     m = np.floor((t - T0) / T_STEP)
     tau = t - T0 - m * T_STEP
-    support = np.where(m % 2 == 0, report.RIGHT, report.LEFT)
-    support = np.where(tau >= T_STEP - DS, report.DOUBLE, support)
-    support[t < T0] = report.DOUBLE
+    support = np.where(m % 2 == 0, RIGHT, LEFT)
+    support = np.where(tau >= T_STEP - DS, DOUBLE, support)
+    support[t < T0] = DOUBLE
     com = np.zeros((t.size, 3))
     com[:, 0] = 0.1 + SPEED * t
     # Lateral sway, period 1.5 s: zero at t = 0, odd about the window center 0.75 * duration.
@@ -49,8 +50,8 @@ def synthetic_log(duration=10.0, n_joints=2):
     com[:, 2] = Z0
     foot_r = np.tile([0.0, -HALF_W, 0.0], (t.size, 1))
     foot_l = np.tile([0.0, HALF_W, 0.0], (t.size, 1))
-    zmp = np.where((support == report.RIGHT)[:, None], foot_r, 0.5 * (foot_r + foot_l))
-    zmp = np.where((support == report.LEFT)[:, None], foot_l, zmp)
+    zmp = np.where((support == RIGHT)[:, None], foot_r, 0.5 * (foot_r + foot_l))
+    zmp = np.where((support == LEFT)[:, None], foot_l, zmp)
     x = np.zeros((t.size, 12 + n_joints))
     x[:, 0:3] = com + [0.0, 0.0, 0.3]
     x[:, 3:12] = np.eye(3).ravel()
@@ -122,7 +123,7 @@ def test_initial_landing_and_standing_are_not_steps():
     """A drop onto the ground (support 3 -> 0) and the standing phase before lift-off are
     not counted: same steps and double-support phases as without the drop."""
     log = synthetic_log()
-    log["support"][:5] = report.NONE
+    log["support"][:5] = NONE
     mtr = report.compute_metrics(log)
     assert mtr["steps"] == 18 and mtr["touchdown_times"][0] == expected_touchdowns()[0]
     assert mtr["double_support_phases"] == 18 and mtr["double_support_mean"] == DS
@@ -140,7 +141,7 @@ def test_touchdowns_function_on_a_hand_sequence():
     s = [0, 1, 1, 0, 2, 2, 0, 1, 3, 3, 2, 0]
     idx, foot = report.touchdowns(s)
     assert idx.tolist() == [3, 6, 10, 11]
-    assert foot.tolist() == [report.LEFT, report.RIGHT, report.LEFT, report.RIGHT]
+    assert foot.tolist() == [LEFT, RIGHT, LEFT, RIGHT]
 
 
 def test_com_rms_error_and_lateral_drift():
@@ -213,8 +214,8 @@ def test_zmp_margin_min_and_outside_fraction():
     """A ZMP 0.04 m off-center laterally: margin 0.01; one 0.02 m beyond the toe: -0.02."""
     log = synthetic_log()
     s = log["support"]
-    i_in = int(np.flatnonzero(s == report.RIGHT)[3])
-    i_out = int(np.flatnonzero(s == report.LEFT)[5])
+    i_in = int(np.flatnonzero(s == RIGHT)[3])
+    i_out = int(np.flatnonzero(s == LEFT)[5])
     log["zmp"][i_in] = log["foot_right"][i_in] + [0.0, 0.04, 0.0]
     log["zmp"][i_out] = log["foot_left"][i_out] + [0.12, 0.0, 0.0]
     margins = report.zmp_margins(log)
@@ -222,15 +223,15 @@ def test_zmp_margin_min_and_outside_fraction():
     assert margins[i_out] == pytest.approx(-0.02, abs=1e-15)
     mtr = report.compute_metrics(log)
     assert mtr["zmp_margin_min"] == pytest.approx(-0.02, abs=1e-15)
-    assert mtr["zmp_outside_fraction"] == 1.0 / np.count_nonzero(s != report.NONE)
+    assert mtr["zmp_outside_fraction"] == 1.0 / np.count_nonzero(s != NONE)
 
 
 def test_single_support_polygon_is_the_stance_sole_only():
     """In single support the other foot's sole is not support: a ZMP under it is outside."""
     log = synthetic_log()
     s = log["support"]
-    i_r = int(np.flatnonzero(s == report.RIGHT)[2])
-    i_l = int(np.flatnonzero(s == report.LEFT)[2])
+    i_r = int(np.flatnonzero(s == RIGHT)[2])
+    i_l = int(np.flatnonzero(s == LEFT)[2])
     log["zmp"][i_r] = log["foot_left"][i_r]
     log["zmp"][i_l] = log["foot_right"][i_l]
     margins = report.zmp_margins(log)
@@ -241,7 +242,7 @@ def test_single_support_polygon_is_the_stance_sole_only():
 def test_no_support_samples_are_excluded():
     """Samples with support 3 (no contact) get NaN margin and do not enter the minimum."""
     log = synthetic_log()
-    log["support"][100:110] = report.NONE
+    log["support"][100:110] = NONE
     log["zmp"][100:110] = [5.0, 5.0, 0.0]  # far outside: would dominate if counted
     margins = report.zmp_margins(log)
     assert np.all(np.isnan(margins[100:110]))
@@ -340,7 +341,7 @@ def test_sole_corners_yaw():
 def test_logged_yaw_is_used():
     """With foot_yaw_right = 90 deg, a ZMP 0.07 m ahead of the right foot is 0.02 m outside."""
     log = synthetic_log()
-    i = int(np.flatnonzero(log["support"] == report.RIGHT)[0])
+    i = int(np.flatnonzero(log["support"] == RIGHT)[0])
     log["foot_yaw_right"] = np.full(log["t"].size, np.pi / 2)
     log["foot_yaw_left"] = np.zeros(log["t"].size)
     log["zmp"][i] = log["foot_right"][i] + [0.07, 0.0, 0.0]
@@ -524,7 +525,7 @@ def test_figures_are_written(tmp_path, name):
 def test_write_figures_edge_cases(tmp_path):
     """write_figures copes with flight phases, yawed feet and impact peaks."""
     log = synthetic_log(duration=3.0)
-    log["support"][:20] = report.NONE
+    log["support"][:20] = NONE
     log["foot_yaw_right"] = np.full(log["t"].size, 0.3)
     log["foot_yaw_left"] = np.full(log["t"].size, -0.3)
     log["wrench_left"][200, 2] = 5000.0  # an impact peak (clipped in the plot)
@@ -532,3 +533,26 @@ def test_write_figures_edge_cases(tmp_path):
     assert [p.name for p in paths] == list(report.FIGURES)
     for p in paths:
         assert_png(p)
+
+
+def test_zmp_of_point_forces_is_their_fz_weighted_center():
+    """For point forces applied on the plane z = h the ZMP is sum(f_z p) / sum(f_z)."""
+    rng = np.random.default_rng(3)
+    for hgt in (0.0, 0.07):
+        pts = np.c_[rng.uniform(-0.2, 0.2, (6, 2)), np.full(6, hgt)]
+        f = np.c_[rng.normal(0, 20, (6, 2)), rng.uniform(10, 100, 6)]  # tangential parts too
+        feet = np.array([[0.05, -0.06, hgt], [-0.02, 0.06, hgt + 0.01]])
+        owner = np.array([0, 0, 0, 1, 1, 1])
+        W = np.zeros((2, 6))
+        for k in range(2):
+            sel = owner == k
+            W[k, :3] = f[sel].sum(axis=0)
+            W[k, 3:] = np.cross(pts[sel] - feet[k], f[sel]).sum(axis=0)
+        expected = (f[:, 2:] * pts).sum(axis=0) / f[:, 2].sum()
+        # Tolerance: float round-off of sums of ~1e2 N m terms.
+        np.testing.assert_allclose(report.zmp(feet, W, hgt), expected, atol=1e-12)
+    assert np.all(np.isnan(report.zmp(feet, np.zeros((2, 6)))))  # no load: no ZMP
+    # vectorized over samples: (T, nf, 3) soles and (T, nf, 6) wrenches give (T, 3)
+    Z = report.zmp(np.stack([feet, feet]), np.stack([W, np.zeros((2, 6))]), hgt)
+    np.testing.assert_allclose(Z[0], expected, atol=1e-12)
+    assert np.all(np.isnan(Z[1]))

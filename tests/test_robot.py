@@ -6,8 +6,9 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
-from biped_drake import dynamics, model_path, rotation
-from biped_drake.robot import RobotModel
+from biped_drake import model_path, rotation
+from biped_drake.model import dynamics
+from biped_drake.model.robot import RobotModel
 
 # Relative tolerance of every comparison with MultibodyPlant (issue 2): both sides are exact
 # recursions in double precision; observed errors are ~1e-15 relative.

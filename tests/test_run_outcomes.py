@@ -19,12 +19,16 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from biped_drake import cli, diagram, model_path, report
+from biped_drake import cli, model_path, report
 from biped_drake.config import WalkConfig
-from biped_drake.monitor import FallMonitor
-from biped_drake.plant import ImpulsePlant, SimulationDiverged
-from biped_drake.robot import RobotModel
-from biped_drake.verify import add_joint_pd
+from biped_drake.model.robot import RobotModel
+from biped_drake.sim.divergence import SimulationDiverged
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.sim.joint_pd import add_joint_pd
+from biped_drake.walking import run as diagram
+from biped_drake.walking.diagram import build_walking_diagram
+from biped_drake.walking.monitor import FallMonitor
+from biped_drake.walking.setup import make_setup
 
 ROOT = Path(__file__).resolve().parents[1]
 WALK = ROOT / "diagrams" / "walk.py"
@@ -100,7 +104,7 @@ def test_solver_failure_is_a_stopped_result(tmp_path, monkeypatch):
     ends the run as "stopped" with its reason and time, the log up to there and the
     traceback in traceback.txt; exit status 1."""
     config = WalkConfig(duration=1.0, verify_every=0)
-    wd = diagram.build_walking_diagram(config)
+    wd = build_walking_diagram(config)
     real = wd.plant._contact
     calls = {"n": 0}
 
@@ -126,7 +130,7 @@ def test_fall_monitor_ends_a_collapse(robot):
     control period where the one definition of a fall holds, and says why."""
     builder = DiagramBuilder()
     plant = builder.AddSystem(ImpulsePlant(robot, time_step=2.0**-10))
-    setup = diagram.make_setup(WalkConfig(), robot)
+    setup = make_setup(WalkConfig(), robot)
     period = 4 * 2.0**-10
     monitor = builder.AddSystem(FallMonitor(robot, setup.z_c, period))
     builder.Connect(plant.GetOutputPort("state"), monitor.GetInputPort("state"))
@@ -146,7 +150,7 @@ def test_fall_monitor_ends_a_collapse(robot):
 def test_body_clearance_sees_a_link_on_the_ground(robot):
     """A robot lying on its side has a non-foot link at the ground (clearance <= 0); standing
     on its soles, every non-foot link is clear of it."""
-    setup = diagram.make_setup(WalkConfig(), robot)
+    setup = make_setup(WalkConfig(), robot)
     kin = robot.kinematics(setup.x0)
     clearance, _ = robot.body_clearance(kin)
     assert 0.005 < clearance < 0.1  # the ankle/shin probes, ~1.5 cm above the ground
@@ -392,7 +396,7 @@ def test_bad_arguments_to_the_model_and_plant(robot):
     bad[3:12] = (2.0 * np.eye(3)).ravel()
     with pytest.raises(ValueError, match="A_B is not a rotation matrix"):
         robot.to_drake(bad)
-    with pytest.raises(TypeError, match="robot must be a biped_drake.robot.RobotModel"):
+    with pytest.raises(TypeError, match="robot must be a biped_drake.RobotModel"):
         ImpulsePlant(None)
     with pytest.raises(ValueError, match="max_angular_speed must be finite and > 0"):
         ImpulsePlant(robot, max_angular_speed=0.0)

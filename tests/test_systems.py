@@ -3,12 +3,9 @@
 import numpy as np
 import pytest
 
-from biped_drake import pendulum
 from biped_drake.config import WalkConfig
-from biped_drake.diagram import make_setup
-from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule
-from biped_drake.legs import foot_jacobian
-from biped_drake.systems import (
+from biped_drake.control import dipm
+from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_P_LAND,
     PLAN_P_STANCE,
@@ -16,12 +13,13 @@ from biped_drake.systems import (
     PLAN_SIZE,
     PLAN_STANCE,
     PLAN_STEP,
-    FootstepPlanner,
-    LegController,
-    TickPhases,
-    WalkingReference,
-    swing_reference,
 )
+from biped_drake.control.reference import WalkingReference
+from biped_drake.control.swing import swing_position, swing_velocity
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
+from biped_drake.model.legs import foot_jacobian
+from biped_drake.walking.controllers import FootstepPlanner, LegController
+from biped_drake.walking.setup import make_setup
 
 
 @pytest.fixture(scope="module")
@@ -75,19 +73,8 @@ def test_upper_layer_plans_for_the_support_in_force(schedule, control_ticks):
     assert changes > 0  # the cases do have phase boundaries off the control grid
 
 
-def test_swing_reference_matches_pendulum():
-    """swing_reference equals pendulum.swing_position / swing_velocity (1e-14: a few ulps,
-    scalar libm against numpy)."""
-    rng = np.random.default_rng(0)
-    for m in np.linspace(0.0, 1.0, 41):
-        p0, p1 = rng.normal(size=3), rng.normal(size=3)
-        p, v = swing_reference(p0, p1, 0.04, m, 0.45)
-        assert np.allclose(p, pendulum.swing_position(p0, p1, 0.04, m), rtol=0, atol=1e-14)
-        assert np.allclose(v, pendulum.swing_velocity(p0, p1, 0.04, m, 0.45), rtol=0, atol=1e-14)
-
-
 def test_posture_target_matches_lipm_state(setup):
-    """While walking, the posture target is pendulum.lipm_state about the stance foot from
+    """While walking, the posture target is dipm.lipm_state about the stance foot from
     the touchdown COM state (1e-13: rounding); before walking it is the command."""
     ref = WalkingReference(setup.gait, setup.schedule, setup.reference.p0.tolist() + [0.0], 0.3)
     rng = np.random.default_rng(1)
@@ -99,7 +86,7 @@ def test_posture_target_matches_lipm_state(setup):
         p, v, a = ref.posture_target(t, plan)
         com0 = plan[PLAN_COM0]
         tau = t - s.step_start_tick(k) * s.time_step
-        expect = pendulum.lipm_state(
+        expect = dipm.lipm_state(
             com0[:2], com0[3:5], plan[PLAN_P_STANCE][:2], setup.gait.omega, tau
         )
         for got, want, z in zip((p, v, a), expect, (0.3, 0.0, 0.0), strict=True):
@@ -205,8 +192,8 @@ def test_leg_update_tracks_the_swing_reference(setup):
         news[back] = (old, state.get_vector(0).get_value().copy())
     old, new = news[4]
     p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
-    p_ref = pendulum.swing_position(p0, p1, 0.04, ph.swing_phase)
-    v_ref = pendulum.swing_velocity(p0, p1, 0.04, ph.swing_phase, s.swing_duration)
+    p_ref = swing_position(p0, p1, 0.04, ph.swing_phase)
+    v_ref = swing_velocity(p0, p1, 0.04, ph.swing_phase, s.swing_duration)
     x_ik = x.copy()
     x_ik[12:] = new[:N]
     kin = robot.kinematics(x_ik)

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from biped_drake.terrain import (
+from biped_drake.model.terrain import (
     BOX_DEPTH,
     TERRAIN_SPEC_HELP,
     Flat,
@@ -268,7 +268,7 @@ def test_tiles_are_the_same_in_every_process():
     """tiles:... draws the same heights in a fresh interpreter (default_rng(SEED), fixed order)."""
     spec = "tiles:0.03,0.1,42"
     code = (
-        "import hashlib, sys; from biped_drake.terrain import terrain_from_spec; "
+        "import hashlib, sys; from biped_drake.model.terrain import terrain_from_spec; "
         f"h = terrain_from_spec({spec!r}).tile_heights; "
         "sys.stdout.write(hashlib.sha256(h.tobytes()).hexdigest())"
     )

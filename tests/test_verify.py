@@ -9,9 +9,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from biped_drake import model_path
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.verify import DynamicsVerifier
+from biped_drake.model.robot import RobotModel
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.sim.verify import DynamicsVerifier
 
 h = 2.0**-10  # [s]
 EVERY = 16  # plant steps between checks
@@ -45,13 +45,13 @@ def test_verifier_reports_agreement_in_diagram(name, gravity, caplog):
     context = sim.get_mutable_context()
     x, v = _tumbling_state(robot, np.random.default_rng(11))
     plant.set_state(plant.GetMyMutableContextFromRoot(context), x, v)
-    with caplog.at_level(logging.INFO, logger="biped_drake.verify"):
+    with caplog.at_level(logging.INFO, logger="biped_drake.sim.verify"):
         sim.AdvanceTo(0.25)
     err = verifier.get_output_port().Eval(verifier.GetMyContextFromRoot(context))
     # both are exact recursions in double precision (the lead's tests see ~1e-15)
     assert np.all(err < 1e-10), err
     assert err[2] >= err[0] and err[3] >= err[1]  # worst-so-far columns
-    lines = [r for r in caplog.records if r.name == "biped_drake.verify"]
+    lines = [r for r in caplog.records if r.name == "biped_drake.sim.verify"]
     assert len(lines) == 0.25 / (EVERY * h)  # checks at t = 0, 16 h, ..., before 0.25 s
     assert all(r.levelno == logging.INFO for r in lines)
     assert "relative error H" in lines[-1].getMessage()
@@ -67,7 +67,7 @@ def test_verifier_detects_a_wrong_model(caplog):
     context = sim.get_mutable_context()
     x, v = _tumbling_state(robot, np.random.default_rng(12))
     plant.set_state(plant.GetMyMutableContextFromRoot(context), x, v)
-    with caplog.at_level(logging.INFO, logger="biped_drake.verify"):
+    with caplog.at_level(logging.INFO, logger="biped_drake.sim.verify"):
         sim.AdvanceTo(2 * EVERY * h)
     err = verifier.get_output_port().Eval(verifier.GetMyContextFromRoot(context))
     assert 1e-3 < err[2] < 0.05  # mass enters H linearly: ~1 % of its entries
@@ -104,8 +104,8 @@ def test_joint_pd_holds_either_plant(kind):
     """add_joint_pd: one PD on the paper state drives either plant; tau = -kp theta - kd omega."""
     from pydrake.systems.framework import DiagramBuilder as Builder
 
-    from biped_drake.drake_plant import DrakePlant
-    from biped_drake.verify import add_joint_pd
+    from biped_drake.sim.drake_plant import DrakePlant
+    from biped_drake.sim.joint_pd import add_joint_pd
 
     robot = RobotModel.from_file(model_path("biped20.urdf"))
     cls = ImpulsePlant if kind == "impulse" else DrakePlant
@@ -137,7 +137,7 @@ def test_joint_pd_bad_arguments():
     """add_joint_pd rejects negative or non-finite gains and a wrong-size reference."""
     from pydrake.systems.framework import DiagramBuilder as Builder
 
-    from biped_drake.verify import add_joint_pd
+    from biped_drake.sim.joint_pd import add_joint_pd
 
     robot = RobotModel.from_file(model_path("biped20.urdf"))
     plant = ImpulsePlant(robot, time_step=h)

@@ -12,20 +12,19 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from biped_drake import model_path
-from biped_drake.figures_extra import convex_hull_2d, plot_snapshots, robot_outlines
-from biped_drake.plant import ImpulsePlant
-from biped_drake.robot import RobotModel
-from biped_drake.terrain import Flat, Slope, Steps, Terrain
-from biped_drake.visualize import (
+from biped_drake.model.robot import RobotModel
+from biped_drake.model.terrain import Flat, Slope, Steps, Terrain
+from biped_drake.report.snapshots import convex_hull_2d, plot_snapshots, robot_outlines
+from biped_drake.sim.impulse_plant import ImpulsePlant
+from biped_drake.viz.meshcat import (
     PaperStateToDrakePositions,
     Visualization,
     WalkMarkers,
     _rotation_z_to,
     add_visualization,
-    draw_terrain,
     make_meshcat,
-    zmp_on_plane,
 )
+from biped_drake.viz.terrain import draw_terrain
 
 h = 2.0**-10  # [s] plant step, exact in binary (DESIGN, drake#15021)
 DROP = 0.05  # [m] initial height of the soles above the ground
@@ -220,25 +219,6 @@ def test_save_replay_without_recording_writes_the_scene(robot, tmp_path):
     assert not viz.recording
 
 
-def test_zmp_of_point_forces_is_their_fz_weighted_center():
-    """For point forces applied on the plane z = h the ZMP is sum(f_z p) / sum(f_z)."""
-    rng = np.random.default_rng(3)
-    for hgt in (0.0, 0.07):
-        pts = np.c_[rng.uniform(-0.2, 0.2, (6, 2)), np.full(6, hgt)]
-        f = np.c_[rng.normal(0, 20, (6, 2)), rng.uniform(10, 100, 6)]  # tangential parts too
-        feet = np.array([[0.05, -0.06, hgt], [-0.02, 0.06, hgt + 0.01]])
-        owner = np.array([0, 0, 0, 1, 1, 1])
-        W = np.zeros((2, 6))
-        for k in range(2):
-            sel = owner == k
-            W[k, :3] = f[sel].sum(axis=0)
-            W[k, 3:] = np.cross(pts[sel] - feet[k], f[sel]).sum(axis=0)
-        expected = (f[:, 2:] * pts).sum(axis=0) / f[:, 2].sum()
-        # Tolerance: float round-off of sums of ~1e2 N m terms.
-        np.testing.assert_allclose(zmp_on_plane(feet, W, hgt), expected, atol=1e-12)
-    assert zmp_on_plane(feet, np.zeros((2, 6))) is None  # no load: no ZMP
-
-
 def test_rotation_z_to_maps_z_onto_the_direction():
     """_rotation_z_to(d) is a rotation whose z axis is d / |d| (also for d along +-x)."""
     rng = np.random.default_rng(11)
@@ -396,8 +376,8 @@ def test_plot_snapshots_bad_arguments(robot, tmp_path):
 # ------------------------------------------------------------------ the walking diagram
 def test_walking_diagram_replay_and_same_motion(tmp_path):
     """With a Meshcat the walk writes replay.html and moves exactly as without one (0.3 s)."""
+    from biped_drake import build_walking_diagram, run_walk
     from biped_drake.config import WalkConfig
-    from biped_drake.diagram import build_walking_diagram, run_walk
 
     config = WalkConfig()
     config.duration = 0.3  # [s] the start of the weight shift: ~1 s of wall time

@@ -7,8 +7,8 @@ fail the day they start passing, so the marker gets removed with the fix.
 import numpy as np
 import pytest
 
+from biped_drake import build_walking_diagram, run_walk
 from biped_drake.config import WalkConfig
-from biped_drake.diagram import build_walking_diagram, run_walk
 
 PLANTS = ["impulse", "drake"]  # the paper's simulator and MultibodyPlant (SAP), issue 6
 

@@ -49,9 +49,9 @@ def fake_log(duration=2.0, fall_at=None):
 
 
 class FakeRun:
-    """Stand-in for biped_drake.diagram.run_walk recording its call; returns a WalkResult.
+    """Stand-in for biped_drake.run_walk recording its call; returns a WalkResult.
 
-    It writes the results folder as run_walk does (`diagram.write_run`, no replay).
+    It writes the results folder as run_walk does (`walking.run.write_run`, no replay).
     """
 
     def __init__(self, fall_at=None, error=None):
@@ -60,7 +60,7 @@ class FakeRun:
         self.calls = []
 
     def __call__(self, config, out_dir, progress=None, robot=None, figures=True, overwrite=False):
-        from biped_drake import diagram
+        from biped_drake.walking import run as diagram
 
         self.calls.append((config, Path(out_dir)))
         if self.error is not None:
@@ -268,8 +268,7 @@ def test_config_error_from_the_run_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 2
     assert err.strip().splitlines()[-1] == (
-        "walk: error: argument --plant: cannot set up the walk: plant: 'drake' is not "
-        "available yet"
+        "walk: error: argument --plant: cannot set up the walk: plant: 'drake' is not available yet"
     )
 
 
@@ -280,14 +279,6 @@ def test_interrupt_during_start_up_exits_130(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 130 and "interrupted during start-up" in err and "Traceback" not in err
     assert not out.exists()
-
-
-def test_missing_diagram_module_is_reported(tmp_path, capsys, monkeypatch):
-    """Without biped_drake.diagram the command says so in one line and exits 1."""
-    monkeypatch.setitem(sys.modules, "biped_drake.diagram", None)  # makes the import fail
-    status = cli.walk_main(["--out", str(tmp_path)])
-    err = capsys.readouterr().err
-    assert status == 1 and err.count("\n") == 1 and "biped_drake.diagram" in err
 
 
 def test_default_out_dir_and_latest_link(tmp_path, capsys, monkeypatch):

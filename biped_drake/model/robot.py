@@ -22,8 +22,8 @@ from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from biped_drake import dynamics
-from biped_drake.dynamics import GRAVITY_W, Kinematics, Tree
+from biped_drake.model import dynamics
+from biped_drake.model.dynamics import GRAVITY_W, Kinematics, Tree
 from biped_drake.rotation import quaternion_from_rotation, rotation_from_quaternion
 
 _log = logging.getLogger(__name__)
@@ -545,7 +545,7 @@ class RobotModel:
 
         Over the non-foot links' probe spheres (`_extract_probes`): min of the terrain's
         signed distance phi of each sphere center minus its radius (terrain: a
-        `biped_drake.terrain.Terrain`, default flat ground z = 0); (inf, "") without probes.
+        `biped_drake.model.terrain.Terrain`, default flat ground z = 0); (inf, "") without probes.
         """
         if self.probe_links.size == 0:
             return math.inf, ""

@@ -4,7 +4,7 @@ The "MultibodyPlant used to verify mass matrices" of the design (issue 3, item 4
 ``every`` plant steps (a periodic discrete update of period every * time_step) it reads the
 plant's state [x; v], computes
 
-  H, b = C v + g            with the robot's Newton-Euler recursion (biped_drake.dynamics)
+  H, b = C v + g            with the robot's Newton-Euler recursion (biped_drake.model.dynamics)
   H_mbp, b_mbp              with a MultibodyPlant of the same model in its own context:
                             CalcMassMatrix, and CalcBiasTerm - CalcGravityGeneralizedForces
                             (Drake's q, v via robot.to_drake; rows/columns permuted to the
@@ -13,17 +13,12 @@ plant's state [x; v], computes
 and stores the relative errors max|H - H_mbp| / max|H_mbp| and max|b - b_mbp| / max|b_mbp|,
 with the worst values so far, in its discrete state, copied to the output port
 "relative_error" = [H error, b error, worst H error, worst b error] (no direct feedthrough).
-Each check logs one line on the ``biped_drake.verify`` logger (INFO; WARNING when an error
+Each check logs one line on the ``biped_drake.sim.verify`` logger (INFO; WARNING when an error
 exceeds ``tolerance``).
 
 The verification MultibodyPlant is the robot's own finalized continuous plant
 (``robot.plant``), used only through this system's private context: it is never added to the
 diagram, so the Simulator never integrates it (DESIGN "Drake practices").
-
-Also here, for comparisons with Drake's own contact solver (diagrams/drop.py,
-benchmarks/plant.py): `add_joint_pd`, one joint PD hold on the paper state for either
-ImpulsePlant or `biped_drake.drake_plant.DrakePlant` (MultibodyPlant with SAP behind the same
-ports), so both plants are driven identically.
 """
 
 from __future__ import annotations
@@ -34,7 +29,9 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-__all__ = ["DynamicsVerifier", "add_joint_pd"]
+from biped_drake.model.dynamics import GRAVITY
+
+__all__ = ["DynamicsVerifier"]
 
 _log = logging.getLogger(__name__)
 
@@ -42,13 +39,13 @@ _log = logging.getLogger(__name__)
 class DynamicsVerifier(LeafSystem):
     """Compares the robot's H and b with MultibodyPlant's every ``every`` plant steps.
 
-    robot: `biped_drake.robot.RobotModel`; time_step [s]: the plant's step; every >= 1: steps
+    robot: `biped_drake.RobotModel`; time_step [s]: the plant's step; every >= 1: steps
     between checks; gravity (3,) [m/s^2]: the plant's gravity; tolerance: the relative error
     above which a check logs a warning.
     """
 
     def __init__(
-        self, robot, time_step: float, every: int = 64, gravity=(0.0, 0.0, -9.81), tolerance=1e-9
+        self, robot, time_step: float, every: int = 64, gravity=(0.0, 0.0, -GRAVITY), tolerance=1e-9
     ):
         super().__init__()
         if isinstance(time_step, bool) or not isinstance(time_step, (int, float)):
@@ -133,31 +130,3 @@ class DynamicsVerifier(LeafSystem):
 
 
 # ---------------------------------------------------------------------- joint PD hold
-def add_joint_pd(builder, plant, kp: float, kd: float, theta_ref):
-    """Add a C++ joint PD hold tau = kp (theta_ref - theta) - kd omega; return the system.
-
-    plant: an `biped_drake.plant.ImpulsePlant` or a `biped_drake.drake_plant.DrakePlant`
-    (the same ports: "state" = paper [x; v], "joint_torque" in robot.joint_names order), so
-    the same AffineSystem on the paper state holds either plant. kp [N m/rad], kd
-    [N m s/rad] >= 0; theta_ref (N,) [rad]. Explicit Euler (ImpulsePlant) needs
-    kd h / I < 2 on the lightest joint (I its effective inertia).
-    """
-    from pydrake.systems.primitives import AffineSystem
-
-    robot = plant.robot
-    N = robot.num_joints
-    kp, kd = float(kp), float(kd)
-    if not (math.isfinite(kp) and math.isfinite(kd) and kp >= 0.0 and kd >= 0.0):
-        raise ValueError(f"kp and kd must be finite and >= 0, got {kp}, {kd}")
-    theta_ref = np.asarray(theta_ref, dtype=float)
-    if theta_ref.shape != (N,) or not np.all(np.isfinite(theta_ref)):
-        raise ValueError(f"theta_ref must be finite of shape ({N},), got {theta_ref.shape}")
-    nx = robot.num_positions
-    D = np.zeros((N, nx + robot.num_velocities))
-    D[:, 12:nx] = -kp * np.eye(N)  # theta = x[12:]
-    D[:, nx + 6 :] = -kd * np.eye(N)  # omega = v[6:]
-    pd = builder.AddSystem(AffineSystem(D=D, y0=kp * theta_ref))
-    pd.set_name("joint_pd")
-    builder.Connect(plant.GetOutputPort("state"), pd.get_input_port())
-    builder.Connect(pd.get_output_port(), plant.GetInputPort("joint_torque"))
-    return pd

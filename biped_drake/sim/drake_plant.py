@@ -48,7 +48,7 @@ launched at 1 m/s on mu = 0.5 hops 6.8 mm (ImpulsePlant: 8.2 mm; bound (mu v0)^2
 12.7 mm). A stuck contact creeps below 1e-4 m/s (SAP's friction regularization).
 
 The ground is the union of the terrain's boxes (`Terrain.boxes()` over
-`biped_drake.terrain.EXTENT`, x in [-2, 12] m, |y| <= 3 m, unless ``terrain_extent`` says
+`biped_drake.model.terrain.EXTENT`, x in [-2, 12] m, |y| <= 3 m, unless ``terrain_extent`` says
 otherwise), registered on the world body with the same proximity properties: their top faces
 are the terrain's surface and their vertical faces its risers and tile sides, so a point's
 penetration is the one ImpulsePlant computes from `Terrain.phi_and_normal`. Flat ground and a
@@ -111,8 +111,9 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import MatrixGain
 
-from biped_drake.dynamics import cross
-from biped_drake.terrain import EXTENT, Flat, Terrain
+from biped_drake.model.dynamics import GRAVITY
+from biped_drake.model.terrain import EXTENT, Flat, Terrain
+from biped_drake.rotation import cross
 
 __all__ = ["DrakePlant", "relaxation_time_for_restitution"]
 
@@ -268,7 +269,7 @@ class DrakePlant(Diagram):
     robot: a `biped_drake.RobotModel` (its model file is parsed again); time_step h [s]
     > 0 (the MultibodyPlant's step); friction mu >= 0 (Coulomb, ground and soles); restitution
     e in [0, 1] (sets the default relaxation time, see the module docstring); gravity (3,)
-    [m/s^2] in W; terrain: a `biped_drake.terrain.Terrain` with boxes() (default `Flat`),
+    [m/s^2] in W; terrain: a `biped_drake.model.terrain.Terrain` with boxes() (default `Flat`),
     whose boxes over terrain_extent ((x_min, x_max), (y_min, y_max)) [m] (default
     `terrain.EXTENT`) are the ground's collision geometry. point_stiffness k [N/m] > 0 and
     relaxation_time tau_d [s] >= 0 (None: from restitution) of each contact point;
@@ -282,7 +283,7 @@ class DrakePlant(Diagram):
         time_step: float = 1e-3,
         friction: float = 0.8,
         restitution: float = 0.0,
-        gravity=(0.0, 0.0, -9.81),
+        gravity=(0.0, 0.0, -GRAVITY),
         terrain: Terrain | None = None,
         *,
         point_stiffness: float = POINT_STIFFNESS,
@@ -307,7 +308,7 @@ class DrakePlant(Diagram):
             raise ValueError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
         terrain = Flat() if terrain is None else terrain
         if not isinstance(terrain, Terrain):
-            raise TypeError(f"terrain must be a biped_drake.terrain.Terrain, got {terrain!r}")
+            raise TypeError(f"terrain must be a biped_drake.model.terrain.Terrain, got {terrain!r}")
         try:
             ground_boxes = terrain.boxes(terrain_extent)
         except NotImplementedError:

@@ -25,88 +25,36 @@ arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 from __future__ import annotations
 
 import logging
-import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from biped_drake import dynamics, pendulum
 from biped_drake._jit import kernel
-from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, quintic
-from biped_drake.legs import Leg, WholeBodyForceControl, solve_leg_ik_velocity
-from biped_drake.posture import FootWrenchQP, PostureGains, posture_feedback
-from biped_drake.robot import RobotModel
+from biped_drake.control import dipm
+from biped_drake.control.plan import (
+    PLAN_COM0,
+    PLAN_P_LAND,
+    PLAN_P_STANCE,
+    PLAN_P_SWING0,
+    PLAN_SIZE,
+    PLAN_STANCE,
+    PLAN_STEP,
+    PLAN_U,
+    PLAN_W_HAT,
+    PLAN_X3,
+    other,
+)
+from biped_drake.control.posture import FootWrenchQP, PostureGains, posture_feedback
+from biped_drake.control.reference import WalkingReference
+from biped_drake.control.swing import swing_reference
+from biped_drake.control.whole_body import WholeBodyForceControl
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
+from biped_drake.model import dynamics
+from biped_drake.model.dynamics import GRAVITY
+from biped_drake.model.legs import Leg, solve_leg_ik_velocity
+from biped_drake.model.robot import RobotModel
 
 _log = logging.getLogger(__name__)
-
-# Layout of the planner's "plan" vector.
-PLAN_STEP, PLAN_STANCE = 0, 1
-PLAN_P_STANCE = slice(2, 5)  # stance sole center at the step's touchdown [m], W
-PLAN_P_SWING0 = slice(5, 8)  # swing sole center at the step's touchdown [m], W
-PLAN_P_LAND = slice(8, 11)  # landing point of the swing foot (Eq 39) [m], W
-PLAN_COM0 = slice(11, 17)  # COM position and velocity at the touchdown [m, m/s], W
-PLAN_X3 = slice(17, 23)  # DIPM state [p_c, pdot_c, p_g] (x rows, then y) at the touchdown
-PLAN_U = slice(23, 25)  # the landing command given at the touchdown (x, y) [m]
-PLAN_W_HAT = slice(25, 31)  # estimated constant step disturbance of Eq 38 (x, then y)
-PLAN_SIZE = 31
-
-
-def other(side: int) -> int:
-    """Return the other foot."""
-    return LEFT if side == RIGHT else RIGHT
-
-
-class TickPhases:
-    """Per-tick gait lookups without building a `Phase`: the schedule's support code and
-    step starts repeat every two steps from the start tick (the stance feet alternate)."""
-
-    def __init__(self, schedule: GaitSchedule):
-        self.time_step = schedule.time_step
-        self.start = schedule.start_ticks
-        self.step_ticks = schedule.step_ticks
-        self.cycle = 2 * schedule.step_ticks
-        self.support_before = schedule.phase(self.start - 1).support
-        self.support_cycle = [schedule.phase(self.start + i).support for i in range(self.cycle)]
-
-    def tick(self, t: float) -> int:
-        """Return the tick index of time t [s] (as `GaitSchedule.tick`)."""
-        return int(round(t / self.time_step))
-
-    def support(self, n: int) -> int:
-        """Return `GaitSchedule.phase(n).support`."""
-        if n < self.start:
-            return self.support_before
-        return self.support_cycle[(n - self.start) % self.cycle]
-
-    def step_start(self, n: int) -> bool:
-        """Return `GaitSchedule.phase(n).step_start`."""
-        return n >= self.start and (n - self.start) % self.step_ticks == 0
-
-    def due(self, n: int, control_ticks: int) -> bool:
-        """Return True if an upper-layer update at tick n is due: n is a control tick (a
-        multiple of control_ticks) or the support changes at tick n + 1."""
-        return n % control_ticks == 0 or self.support(n + 1) != self.support(n)
-
-
-def swing_reference(p_start, p_end, height: float, m: float, duration: float):
-    """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m.
-
-    Eqs 43-44 as `pendulum.swing_position` / `swing_velocity` (same arithmetic, scalar math,
-    no argument checks: the schedule gives m in [0, 1], the plan the end points).
-    """
-    a, b = math.pi * m, 2.0 * math.pi * m
-    s, lift = (1.0 - math.cos(a)) / 2.0, height * (1.0 - math.cos(b)) / 2.0
-    ds, dlift = math.pi / 2.0 * math.sin(a), height * math.pi * math.sin(b)
-    p = np.empty(3)
-    v = np.empty(3)
-    for i in range(3):
-        d = float(p_end[i]) - float(p_start[i])
-        p[i] = float(p_start[i]) + s * d
-        v[i] = ds * d
-    p[2] += lift
-    v[2] += dlift
-    v /= duration
-    return p, v
 
 
 @kernel
@@ -155,81 +103,6 @@ class RobotState:
         return s[: self.nx], s[self.nx : self.nx + self.nv]
 
 
-class WalkingReference:
-    """COM references: the commanded gait (p^cmd) and the posture target within each step."""
-
-    def __init__(self, gait: pendulum.PeriodicGait, schedule: GaitSchedule, p_WCm0, z_c: float):
-        self.gait = gait
-        self.schedule = schedule
-        self.z_c = float(z_c)
-        self.p0 = np.asarray(p_WCm0, dtype=float)[:2].copy()
-        self.t0 = schedule.start_time
-        # The initial movement joins the gait orbit in the middle of step -1 (the COM then
-        # swings over the first stance foot's predecessor as in steady walking), so that
-        # the COM starts from rest without a large counter-movement.
-        self.t_join = max(self.t0 - 0.5 * schedule.step_period, 0.5 * self.t0)
-        p, v, a = gait.reference(self.t_join)
-        self.x1, self.v1, self.a1 = (np.asarray(z, dtype=float).reshape(2) for z in (p, v, a))
-        # The command at every tick up to the start (the posture target before walking), in
-        # one vectorized evaluation: rows of [p, v, a] (T, 3, 3) by tick index.
-        t = np.arange(schedule.start_ticks + 1) * schedule.time_step
-        pva = np.zeros((t.size, 3, 3))
-        pva[:, 0, 2] = self.z_c
-        early = t < self.t_join
-        for rows, fn in ((early, lambda ts: self.initial(ts[:, None])), (~early, gait.reference)):
-            if rows.any():
-                for j, z in enumerate(fn(t[rows])):
-                    pva[rows, j, :2] = np.asarray(z, dtype=float).reshape(-1, 2)
-        self._command_ticks = pva
-
-    def initial(self, t: float):
-        """Return (p, v, a) (2,) of the initial COM movement (quintic) at t < t_join."""
-        return quintic(self.p0, 0.0, 0.0, self.x1, self.v1, self.a1, self.t_join, t)
-
-    def command(self, t: float):
-        """Return the commanded COM (p, v, a) (3,) each at t: quintic, then the gait orbit."""
-        if t < self.t_join:
-            p, v, a = self.initial(t)
-        else:
-            p, v, a = (np.asarray(z, dtype=float).reshape(2) for z in self.gait.reference(t))
-        return (
-            np.array([p[0], p[1], self.z_c]),
-            np.array([v[0], v[1], 0.0]),
-            np.array([a[0], a[1], 0.0]),
-        )
-
-    def posture_target(self, t: float, plan: np.ndarray):
-        """Return the posture controller's COM target (p, v, a) (3,) each at t [s].
-
-        Before walking: the commanded initial movement and orbit. Walking: the LIPM about the
-        stance foot from the COM state at the step's touchdown (the COM "behaves like an
-        inverted pendulum with the posture controller"; the DIPM planner steers it to p^cmd).
-        """
-        k = int(plan[PLAN_STEP])
-        if k < 0 or t < self.t0:
-            h = self.schedule.time_step
-            n = int(round(t / h))
-            if 0 <= n < self._command_ticks.shape[0] and n * h == t:
-                p, v, a = self._command_ticks[n].copy()
-                return p, v, a
-            return self.command(t)
-        tau = t - self.schedule.step_start_tick(k) * self.schedule.time_step
-        # pendulum.lipm_state in scalar math: the closed form of pddot = omega^2 (p - p_g)
-        # (Eq 37) from the touchdown COM state about the stance foot.
-        omega = self.gait.omega
-        ch, sh = math.cosh(omega * tau), math.sinh(omega * tau)
-        c = plan.tolist()
-        i0, i1, g = PLAN_COM0.start, PLAN_COM0.start + 3, PLAN_P_STANCE.start
-        p, v, a = np.empty(3), np.empty(3), np.empty(3)
-        for i in range(2):
-            p0, v0, p_g = c[i0 + i], c[i1 + i], c[g + i]
-            e0 = p0 - p_g
-            e = e0 * ch + (v0 / omega) * sh
-            p[i], v[i], a[i] = p_g + e, e0 * omega * sh + v0 * ch, omega * omega * e
-        p[2], v[2], a[2] = self.z_c, 0.0, 0.0
-        return p, v, a
-
-
 class FootstepPlanner(LeafSystem):
     """Once per step, the DIPM landing point of the next swing foot (Eq 39)."""
 
@@ -238,7 +111,7 @@ class FootstepPlanner(LeafSystem):
         robot: RobotModel,
         legs: dict[int, Leg],
         schedule: GaitSchedule,
-        planner: pendulum.FootPlacementPlanner,
+        planner: dipm.FootPlacementPlanner,
         initial_plan: np.ndarray,
         ground_height: float = 0.0,
         disturbance_gain: float = 0.0,
@@ -319,7 +192,7 @@ class PostureController(LeafSystem):
         gains: PostureGains,
         inertia: np.ndarray,
         control_ticks: int = 1,
-        gravity=(0.0, 0.0, -9.81),
+        gravity=(0.0, 0.0, -GRAVITY),
     ):
         super().__init__()
         self.robot, self.legs, self.schedule, self.ref, self.qp = (
@@ -393,7 +266,7 @@ class LegController(LeafSystem):
         kp_joint: float = 2500.0,
         kd_joint: float = 100.0,
         control_ticks: int = 1,
-        gravity=(0.0, 0.0, -9.81),
+        gravity=(0.0, 0.0, -GRAVITY),
     ):
         super().__init__()
         self.robot, self.legs, self.schedule = robot, legs, schedule

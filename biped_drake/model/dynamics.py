@@ -25,7 +25,7 @@ of the base origin in W, omega_B the base angular velocity in W. The base genera
 u_B = [f_B; n_B] with n_B the moment about the base origin, in W.
 
 The tree is given as arrays (see `Tree`), extracted once from a MultibodyPlant by
-`biped_drake.robot.RobotModel`. Link 0 is the base; links are in topological order.
+`biped_drake.RobotModel`. Link 0 is the base; links are in topological order.
 
 Speed (this is the simulator's inner loop; the arrays are tiny: biped20 has 21 links and
 26 velocities). The recursions are plain loops over the links in topological order,
@@ -60,9 +60,10 @@ from functools import cached_property
 import numpy as np
 
 from biped_drake._jit import kernel
-from biped_drake.rotation import cross, skew  # noqa: F401 - cross: drake_plant imports it here
+from biped_drake.rotation import skew
 
-GRAVITY_W = np.array([0.0, 0.0, -9.81])  # [m/s^2], default gravity in W
+GRAVITY = 9.81  # [m/s^2] the gravitational acceleration (one constant for the package)
+GRAVITY_W = np.array([0.0, 0.0, -GRAVITY])  # [m/s^2], default gravity in W
 
 # Columns of Tree._cst, the per-link constants of the kernels (3x3 blocks row-major):
 # the joint transform X_PL(theta) = [R0 + s R1 + c R2, t0 + s t1 + c t2] (s, c of theta),

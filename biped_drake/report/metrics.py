@@ -1,4 +1,4 @@
-"""Metrics, summary table, results folder and figures (paper Figs 8-9) of a walking run.
+"""Metrics of a walking run (one definition each): ZMP and its margin, the fall, slip, steps.
 
 Input is the log dict of DESIGN's results folder, sampled every control period (T samples):
 
@@ -6,48 +6,47 @@ Input is the log dict of DESIGN's results folder, sampled every control period (
     wrench_right, wrench_left (T, 6) [f (N), n (N m) about the foot center], world frame;
     foot_right, foot_left (T, 3) foot-center (sole center) positions in world [m];
     support (T,) 0 = double, 1 = right, 2 = left, 3 = none.
-    Optional: foot_yaw_right, foot_yaw_left (T,) sole yaw about world z [rad] (default 0).
+    Optional: foot_yaw_right, foot_yaw_left (T,) sole yaw about world z [rad] (default 0);
+    contact (T,) the raw contact codes; tilt, com_height, body_clearance (T,) and
+    com_height_nominal (the FallMonitor's signals); dynamics_error (T, 4) (the verifier's).
 
-Everything here is numpy (+ matplotlib's object API for figures, no pyplot and no global
-backend change: ``Figure.savefig`` renders with Agg). Frames: world W, x forward, y left, z up.
+One definition each, used by the run, the report, the benchmarks and the sweeps: `zmp`
+(the zero moment point of foot wrenches on a plane, paper Fig. 8), `zmp_margins` (its signed
+distance to the support polygon), `fall_mask` / `fall_reason` (DESIGN "How a run ends"),
+`foot_slip`, `touchdowns`. numpy only; frames: world W, x forward, y left, z up.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
-from pathlib import Path
 
 import numpy as np
+
+from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
+from biped_drake.model.dynamics import GRAVITY
 
 __all__ = [
     "FALL_CLEARANCE",
     "FALL_HEIGHT_RATIO",
     "FALL_TILT_DEG",
-    "FIGURES",
-    "OUTCOMES",
-    "PAPER",
     "SOLE_SIZE",
-    "RESULT_FILES",
+    "SLIP_LOAD",
+    "SUPPORT_LOAD",
     "check_log",
-    "clear_results",
-    "holds_results",
     "compute_metrics",
     "fall_mask",
     "fall_reason",
     "fall_signals",
-    "plot_com",
-    "plot_forces",
-    "plot_zmp",
+    "foot_slip",
+    "lowest_contact_point",
+    "plain",
     "polygon_margin",
+    "runs",
     "sole_corners",
-    "summary_table",
     "support_polygon_points",
     "tilt_deg",
     "touchdowns",
-    "write_figures",
-    "write_results",
+    "zmp",
     "zmp_margins",
 ]
 
@@ -57,11 +56,8 @@ SOLE_SIZE = (0.2, 0.1)  # [m] sole depth (x) x width (y) of the paper's foot, Ta
 FALL_TILT_DEG = 30.0  # base z axis tilted more than this from the world z axis [deg]
 FALL_HEIGHT_RATIO = 0.7  # COM height above the ground below this fraction of its nominal
 FALL_CLEARANCE = 0.0  # [m] a link other than a foot at or below this height: touches ground
-OUTCOMES = ("completed", "fell", "stopped", "interrupted")
-PAPER = {"mean_speed": 0.25, "step_period_mean": 0.5, "double_support_mean": 0.05}  # Sim. res.
-FIGURES = ("zmp.png", "com.png", "forces.png")
 
-DOUBLE, RIGHT, LEFT, NONE = 0, 1, 2, 3
+
 _REQUIRED = {  # key: trailing shape (None = any width)
     "t": (),
     "x": (None,),
@@ -220,7 +216,7 @@ def touchdowns(support) -> tuple[np.ndarray, np.ndarray]:
     return idx[order], foot[order]
 
 
-def _runs(mask) -> list[tuple[int, int]]:
+def runs(mask) -> list[tuple[int, int]]:
     """Return [start, stop) index pairs of the True runs of a 1-D boolean mask."""
     m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
     edges = np.flatnonzero(m[1:] != m[:-1])
@@ -341,7 +337,7 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     m["touchdown_feet"] = ["right" if f == RIGHT else "left" for f in foot]
     for k, v in _stats(np.diff(td)).items():
         m[f"step_period_{k}"] = v
-    ds = [t[b] - t[a] for a, b in _runs(s == DOUBLE) if a > start and b < t.size]
+    ds = [t[b] - t[a] for a, b in runs(s == DOUBLE) if a > start and b < t.size]
     m["double_support_mean"] = float(np.mean(ds)) if ds else None
     m["double_support_phases"] = len(ds)
 
@@ -378,17 +374,17 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     else:
         m["wall_time"] = None
         m["real_time_factor"] = None
-    return {k: _plain(v) for k, v in m.items()}
+    return {k: plain(v) for k, v in m.items()}
 
 
-def _plain(v):
+def plain(v):
     """Return v as plain JSON-ready Python (numpy scalars -> float/int, NaN/inf -> None)."""
     if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
+        return {str(k): plain(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return [_plain(x) for x in v]
+        return [plain(x) for x in v]
     if isinstance(v, np.ndarray):
-        return _plain(v.tolist())
+        return plain(v.tolist())
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
     if isinstance(v, (int, np.integer)):
@@ -398,324 +394,63 @@ def _plain(v):
     return v
 
 
-# --- summary table ------------------------------------------------------------------------------
+def zmp(p_WS, W, height: float = 0.0, min_force: float = 1.0) -> np.ndarray:
+    """Return the ZMP [m] (..., 3) on the plane z = height in W of foot wrenches (Fig. 8).
 
-
-def _fmt(v, spec: str) -> str:
-    """Return v formatted with spec, or '-' when it is None."""
-    return "-" if v is None else format(v, spec)
-
-
-def summary_table(metrics: dict, config=None, outcome: dict | None = None) -> str:
-    """Return a text table of the main metrics beside the paper's values (and the command).
-
-    outcome: the run's {"outcome", "end_time", "reason"} (`write_results`), shown first.
+    p_WS (..., nf, 3) [m]: the sole centers; W (..., nf, 6): [f [N], n about the sole center
+    [N m]] per foot in W. The ZMP is the point p of the plane about which the total moment
+    of the contact wrenches has no horizontal component; NaN where the total normal force is
+    below min_force [N].
     """
-    m = metrics
-    o = outcome or {}
-    g = getattr(config, "gait", None)
-    sp = m.get("step_period_mean")
-    sd = m.get("step_period_std")
-    period = "-" if sp is None else f"{sp:.3f} ± {sd:.3f}"
-    kind = o.get("outcome") or ("fell" if m.get("fell") else "completed")
-    end = o.get("end_time")
-    if end is not None and kind != "completed":
-        kind = f"{kind} at t = {end:.3f} s"
-    rows = [
-        ("outcome", kind, "completed", "completed"),
-        ("simulated time [s]", _fmt(m.get("duration"), ".2f"), "-", "-"),
-        ("distance walked [m]", _fmt(m.get("distance"), ".3f"), "-", "-"),
-        (
-            f"mean speed, last {_fmt(m.get('window'), '.1f')} s [m/s]",
-            _fmt(m.get("mean_speed"), ".3f"),
-            _fmt(g.velocity, ".3f") if g else "-",
-            f"{PAPER['mean_speed']:.2f}",
-        ),
-        ("steps (touchdowns)", str(m.get("steps", "-")), "-", "-"),
-        (
-            "step period [s]",
-            period,
-            _fmt(g.step_period, ".3f") if g else "-",
-            f"{PAPER['step_period_mean']:.2f}",
-        ),
-        (
-            "double support [s]",
-            _fmt(m.get("double_support_mean"), ".3f"),
-            _fmt(g.double_support, ".3f") if g else "-",
-            f"{PAPER['double_support_mean']:.2f}",
-        ),
-        ("min ZMP margin [m]", _fmt(m.get("zmp_margin_min"), ".4f"), "-", "> 0 (Fig. 8)"),
-        ("COM RMS error (x, y) [m]", _fmt(m.get("com_rms_error"), ".4f"), "-", "-> 0 (Fig. 9)"),
-        ("lateral drift [m]", _fmt(m.get("lateral_drift"), "+.3f"), "0", "-"),
-        ("max body tilt [deg]", _fmt(m.get("max_tilt_deg"), ".1f"), f"< {FALL_TILT_DEG:g}", "-"),
-        (
-            "min COM height [m]",
-            _fmt(m.get("min_com_height"), ".3f"),
-            f"> {FALL_HEIGHT_RATIO:g} x {_fmt(m.get('nominal_com_height'), '.3f')}",
-            "-",
-        ),
-        (
-            "H, b vs MultibodyPlant (rel.)",
-            f"{_fmt(m.get('dynamics_error_H'), '.1e')}, {_fmt(m.get('dynamics_error_b'), '.1e')}",
-            "-",
-            "-",
-        ),
-        ("wall time [s]", _fmt(m.get("wall_time"), ".2f"), "-", "-"),
-        ("real-time factor", _fmt(m.get("real_time_factor"), ".2f"), "-", "-"),
-    ]
-    head = ("quantity", "this run", "command", "paper")
-    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(4)]
-
-    def line(r):
-        return "  ".join(
-            c.ljust(w) if i == 0 else c.rjust(w)
-            for i, (c, w) in enumerate(zip(r, widths, strict=True))
-        )
-
-    rule = "-" * len(line(head))
-    lines = [line(head), rule, *(line(r) for r in rows)]
-    if o.get("reason"):
-        lines.append(f"reason: {o['reason']}")
-    return "\n".join(lines)
+    p = np.asarray(p_WS, dtype=float)
+    W = np.asarray(W, dtype=float)
+    f = W[..., :3].sum(axis=-2)
+    n_O = (np.cross(p, W[..., :3]) + W[..., 3:]).sum(axis=-2)  # total moment about Wo
+    h = float(height)
+    loaded = f[..., 2] >= min_force
+    fz = np.where(loaded, f[..., 2], 1.0)
+    # n_p = n_O - p x f with p = (p_x, p_y, h): its x and y components vanish at the ZMP.
+    out = np.stack(
+        [(-n_O[..., 1] + h * f[..., 0]) / fz, (n_O[..., 0] + h * f[..., 1]) / fz,
+         np.full(fz.shape, h)], axis=-1,
+    )  # fmt: skip
+    return np.where(loaded[..., None], out, np.nan)
 
 
-# --- results folder -----------------------------------------------------------------------------
+SUPPORT_LOAD = 0.02  # a foot carrying more than this fraction of the weight is supporting
 
 
-def _config_dict(config):
-    """Return a config (dataclass, mapping or None) as a JSON-ready dict (or None)."""
-    if config is None:
-        return None
-    if dataclasses.is_dataclass(config) and not isinstance(config, type):
-        return _plain(dataclasses.asdict(config))
-    if hasattr(config, "keys"):
-        return _plain(dict(config))
-    raise TypeError(f"config must be a dataclass, a mapping or None, got {type(config).__name__}")
+SLIP_LOAD = 0.05  # a sole's slip is measured while it carries more than this share of weight
 
 
-RESULT_FILES = (
-    "log.npz",
-    "summary.json",
-    "config.yaml",
-    "replay.html",
-    "traceback.txt",
-    *FIGURES,
-    "snapshots.png",
-)  # what a walking run writes into its results folder (and `--overwrite` clears)
+def foot_slip(log, total_mass: float, g: float = GRAVITY, load: float = SLIP_LOAD) -> dict:
+    """Return the horizontal slip of supporting soles [m]: max and mean over support phases.
 
-
-def holds_results(out_dir) -> bool:
-    """Return True if the folder holds a walking run's results (a summary.json or log.npz)."""
-    out = Path(out_dir)
-    return (out / "summary.json").exists() or (out / "log.npz").exists()
-
-
-def clear_results(out_dir) -> list[Path]:
-    """Delete a previous run's RESULT_FILES from the folder; return the paths removed."""
-    removed = []
-    for name in RESULT_FILES:
-        path = Path(out_dir) / name
-        if path.is_file() or path.is_symlink():
-            path.unlink()
-            removed.append(path)
-    return removed
-
-
-def write_results(out_dir, log, metrics: dict, config=None, outcome: dict | None = None) -> dict:
-    """Write log.npz, summary.json (and config.yaml for a WalkConfig); return {name: Path}.
-
-    outcome: {"outcome": one of OUTCOMES, "end_time": [s], "reason": str or None}, written
-    at the top of summary.json (DESIGN "How a run ends"); default: completed or fell from
-    the metrics, at the log's last sample.
+    A phase: consecutive samples in which the support has that foot and it carries more than
+    ``load`` of the weight; its slip: the largest horizontal displacement of the sole center
+    from where it was at the phase's start.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    L = check_log(log)
-    if outcome is None:
-        outcome = {
-            "outcome": "fell" if metrics.get("fell") else "completed",
-            "end_time": float(L["t"][-1]),
-            "reason": None,
-        }
-    if outcome.get("outcome") not in OUTCOMES:
-        raise ValueError(f"outcome must be one of {OUTCOMES}, got {outcome.get('outcome')!r}")
-    paths = {"log.npz": out / "log.npz", "summary.json": out / "summary.json"}
-    np.savez_compressed(paths["log.npz"], **L)
-    summary = {
-        "outcome": outcome["outcome"],
-        "end_time": _plain(outcome.get("end_time")),
-        "reason": outcome.get("reason"),
-        "config": _config_dict(config),
-        "metrics": _plain(metrics),
+    L = {k: np.asarray(log[k]) for k in ("support", "foot_right", "foot_left")}
+    L.update(
+        wrench_right=np.asarray(log["wrench_right"]), wrench_left=np.asarray(log["wrench_left"])
+    )
+    weight = float(total_mass) * g
+    support = L["support"]
+    slips = []
+    sides = ((RIGHT, "foot_right", "wrench_right"), (LEFT, "foot_left", "wrench_left"))
+    for code, p_key, w_key in sides:
+        p = L[p_key][:, :2]
+        loaded = L[w_key][:, 2] > load * weight
+        for a, b in runs(((support == DOUBLE) | (support == code)) & loaded):
+            slips.append(float(np.linalg.norm(p[a:b] - p[a], axis=1).max()))
+    return {
+        "foot_slip_max": max(slips) if slips else None,
+        "foot_slip_mean": float(np.mean(slips)) if slips else None,
+        "support_phases": len(slips),
     }
-    paths["summary.json"].write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    if type(config).__name__ == "WalkConfig":  # echo, re-runnable with --config
-        from biped_drake.config import dump_config  # pydrake import only when needed
-
-        paths["config.yaml"] = out / "config.yaml"
-        paths["config.yaml"].write_text(dump_config(config))
-    return paths
 
 
-# --- figures --------------------------------------------------------------------------------------
-
-
-def _figure(*args, **kwargs):
-    """Return a matplotlib Figure not registered with pyplot (renders with Agg on savefig)."""
-    from matplotlib.figure import Figure
-
-    return Figure(*args, **kwargs)
-
-
-def _save(fig, path) -> Path:
-    """Save fig as PNG to path (parents created) and return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
-
-
-_COLORS = {RIGHT: "tab:red", LEFT: "tab:blue"}
-
-
-def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
-    """Save Fig. 8: the ZMP path over the footprints at touchdown, top view (x, y [m])."""
-    from matplotlib.patches import Patch, Polygon
-
-    L = check_log(log)
-    s = L["support"]
-    fig = _figure(figsize=(10, 4))
-    ax = fig.add_subplot()
-    prints = [(0, RIGHT), (0, LEFT)] if s[0] != NONE else []
-    prints += list(zip(*touchdowns(s), strict=True))
-    for i, foot in prints:
-        key = "right" if foot == RIGHT else "left"
-        yaw = L.get(f"foot_yaw_{key}")
-        corners = sole_corners(L[f"foot_{key}"][i], None if yaw is None else yaw[i], size)
-        ax.add_patch(
-            Polygon(corners, closed=True, fill=True, alpha=0.15, color=_COLORS[foot], lw=1.0)
-        )
-    zmp = np.where((s == NONE)[:, None], np.nan, L["zmp"][:, :2])
-    ax.plot(L["com"][:, 0], L["com"][:, 1], color="0.5", ls="--", lw=1.0, label="COM")
-    ax.plot(zmp[:, 0], zmp[:, 1], color="k", lw=1.0, label="ZMP")
-    handles, _ = ax.get_legend_handles_labels()
-    handles += [
-        Patch(color=_COLORS[RIGHT], alpha=0.3, label="right footprint"),
-        Patch(color=_COLORS[LEFT], alpha=0.3, label="left footprint"),
-    ]
-    ax.legend(handles=handles, loc="upper left", fontsize="small", ncol=4)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("Trajectory of the zero moment point (cf. paper Fig. 8)")
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def _inset_window(L) -> tuple[float, float]:
-    """Return a time window [s] of two step periods around 3/4 of the run (magnified view)."""
-    t = L["t"]
-    idx, _ = touchdowns(L["support"])
-    period = float(np.median(np.diff(t[idx]))) if idx.size > 1 else 0.5
-    mid = t[0] + 0.75 * (t[-1] - t[0])
-    half = min(period, 0.25 * (t[-1] - t[0]))
-    return mid - half, mid + half
-
-
-def plot_com(log, path, *, inset: tuple[float, float] | None = None) -> Path:
-    """Save Fig. 9: COM x, y [m] vs time [s] with the reference (a-b), magnified (c-d)."""
-    L = check_log(log)
-    t, com, ref = L["t"], L["com"], L["com_ref"]
-    t0, t1 = inset if inset is not None else _inset_window(L)
-    sel = (t >= t0) & (t <= t1)
-    fig = _figure(figsize=(11, 6.5))
-    axes = fig.subplots(2, 2, gridspec_kw={"width_ratios": [2.2, 1.0]})
-    for k, name in enumerate(("x", "y")):
-        ax, zoom = axes[k, 0], axes[k, 1]
-        ax.plot(t, ref[:, k], color="tab:orange", ls="--", lw=1.2, label="reference")
-        ax.plot(t, com[:, k], color="tab:blue", lw=1.0, label="COM")
-        ax.set_ylabel(f"COM {name} [m]")
-        ax.set_title(f"({'ab'[k]}) COM {name}", fontsize="medium", loc="left")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
-        ax.axvspan(t0, t1, color="0.5", alpha=0.15, lw=0)
-        zoom.set_title(f"({'cd'[k]}) magnified, {t0:.2f}-{t1:.2f} s", fontsize="medium", loc="left")
-        zoom.grid(True, alpha=0.3)
-        zoom.set_ylabel(f"COM {name} [m]")
-        if np.count_nonzero(sel) >= 2:
-            zoom.plot(t[sel], ref[sel, k], color="tab:orange", ls="--", lw=1.2)
-            zoom.plot(t[sel], com[sel, k], color="tab:blue", lw=1.0)
-            zoom.set_xlim(t0, t1)
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    fig.suptitle("Trajectory of the center of mass (cf. paper Fig. 9)")
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def plot_forces(log, path) -> Path:
-    """Save the normal force f_z [N] of each foot vs time [s], support phases shaded."""
-    from matplotlib.patches import Patch
-
-    L = check_log(log)
-    t, s = L["t"], L["support"]
-    fig = _figure(figsize=(10, 4))
-    ax = fig.add_subplot()
-    shade = {DOUBLE: ("0.6", "double support"), RIGHT: ("tab:red", "right support")}
-    shade[LEFT] = ("tab:blue", "left support")
-    for code, (color, _) in shade.items():
-        for a, b in _runs(s == code):
-            ax.axvspan(t[a], t[min(b, t.size - 1)], color=color, alpha=0.12, lw=0)
-    ax.plot(t, L["wrench_right"][:, 2], color="tab:red", lw=1.0, label="right foot f_z")
-    ax.plot(t, L["wrench_left"][:, 2], color="tab:blue", lw=1.0, label="left foot f_z")
-    ax.plot(
-        t,
-        L["wrench_right"][:, 2] + L["wrench_left"][:, 2],
-        color="k",
-        lw=0.8,
-        alpha=0.6,
-        label="sum",
-    )
-    total = L["wrench_right"][:, 2] + L["wrench_left"][:, 2]
-    loaded = total[s != NONE]
-    if loaded.size and np.median(loaded) > 0:  # impact peaks would flatten the plot: clip them
-        top = 3.0 * float(np.median(loaded))
-        if total.max() > top:
-            ax.set_ylim(top=top)
-            ax.text(
-                0.01,
-                0.97,
-                f"impact peaks up to {total.max():.0f} N clipped",
-                transform=ax.transAxes,
-                va="top",
-                fontsize="x-small",
-            )
-    handles, _ = ax.get_legend_handles_labels()
-    handles += [Patch(color=c, alpha=0.25, label=lab) for c, lab in shade.values()]
-    ax.legend(
-        handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize="small", ncol=6
-    )
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("normal force f_z [N]")
-    ax.set_title("Foot normal forces applied by the plant; support phases shaded")
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def write_figures(log, out_dir, robot=None) -> list[Path]:
-    """Write zmp.png, com.png, forces.png (and snapshots.png given the robot); return paths."""
-    out = Path(out_dir)
-    L = check_log(log)
-    paths = [
-        plot_zmp(L, out / "zmp.png"),
-        plot_com(L, out / "com.png"),
-        plot_forces(L, out / "forces.png"),
-    ]
-    if robot is not None:
-        from biped_drake.figures_extra import plot_snapshots
-
-        paths.append(plot_snapshots(L, out / "snapshots.png", robot))
-    return paths
+def lowest_contact_point(log, robot) -> float:
+    """Return the lowest height [m] any contact point (box vertex) of robot reached in the log."""
+    X = np.asarray(log["x"])
+    return float(min(robot.contact_points_W(robot.kinematics(x))[:, 2].min() for x in X))

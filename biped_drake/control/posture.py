@@ -29,6 +29,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
 from biped_drake._jit import kernel
+from biped_drake.model.dynamics import GRAVITY
 
 __all__ = [
     "FOOT_HALF_LENGTH",
@@ -51,7 +52,7 @@ _logger = logging.getLogger(__name__)
 
 FOOT_HALF_LENGTH = 0.1  # [m], d_x: half of the 0.2 m sole length (Eq 21)
 FOOT_HALF_WIDTH = 0.05  # [m], d_y: half of the 0.1 m sole width (Eq 20)
-GRAVITY_W = (0.0, 0.0, -9.81)  # [m/s^2], gravity in world
+GRAVITY_W = (0.0, 0.0, -GRAVITY)  # [m/s^2], gravity in world
 
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)

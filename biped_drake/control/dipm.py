@@ -1,4 +1,4 @@
-"""Discrete inverted-pendulum model (DIPM) foot placement (paper Eqs 37-44), numpy only.
+"""Discrete inverted-pendulum model (DIPM) foot placement (paper Eqs 37-42), numpy only.
 
 The COM of the robot, held at a constant height z_c by the posture controller, moves in each
 horizontal plane like a linear inverted pendulum (LIPM) on the support foot p_g:
@@ -32,18 +32,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from biped_drake.model.dynamics import GRAVITY
+
 __all__ = [
     "FootPlacementPlanner",
     "PeriodicGait",
     "dipm_matrices",
     "dipm_step_matrices",
     "lipm_omega",
+    "lipm_closed_form",
     "lipm_state",
     "placement_gains",
     "printed_gains",
-    "swing_acceleration",
-    "swing_position",
-    "swing_velocity",
 ]
 
 # Reject pole placement when the (dimensionless) controllability matrix is this ill conditioned:
@@ -102,22 +102,12 @@ def _step_index(name: str, k) -> np.ndarray:
     return a
 
 
-def _phase(name: str, m) -> np.ndarray:
-    """Return the swing phase ``m`` as a float array in [0, 1] or raise ValueError."""
-    a = _array(name, m)
-    if a.ndim > 1:
-        raise ValueError(f"{name} must be a scalar or a 1-D array, got shape {a.shape}")
-    if np.any(a < 0.0) or np.any(a > 1.0):
-        raise ValueError(f"{name} must lie in [0, 1], got {m!r}")
-    return a
-
-
 # --------------------------------------------------------------------------------------------
 # pendulum model
 # --------------------------------------------------------------------------------------------
 
 
-def lipm_omega(com_height: float, g: float = 9.81) -> float:
+def lipm_omega(com_height: float, g: float = GRAVITY) -> float:
     """Return the LIPM natural frequency omega = sqrt(g / z_c) [1/s] for COM height z_c [m]."""
     z_c = _scalar("com_height", com_height, positive=True)
     g = _scalar("g", g, positive=True)
@@ -242,11 +232,12 @@ def lipm_state(p0, v0, p_g, omega: float, t) -> tuple[np.ndarray, np.ndarray, np
             f"p0 {p0.shape}, v0 {v0.shape}, p_g {p_g.shape} must broadcast together"
         ) from exc
     tt = t.reshape(t.shape + (1,) * len(shape))  # result shape: t.shape + shape
-    return _lipm_closed_form(p0, v0, p_g, omega, tt)
+    return lipm_closed_form(p0, v0, p_g, omega, tt)
 
 
-def _lipm_closed_form(p0, v0, p_g, omega, t):
-    """Return elementwise-broadcast LIPM (p, pdot, pddot) at t from p0, v0 on foot p_g."""
+def lipm_closed_form(p0, v0, p_g, omega, t):
+    """Return the LIPM (p [m], pdot [m/s], pddot [m/s^2]) at t [s] from p0, v0 on foot p_g,
+    elementwise-broadcast numpy (no argument checks: the validated front end is lipm_state)."""
     ch, sh = np.cosh(omega * t), np.sinh(omega * t)
     e0 = p0 - p_g
     # Closed form of pddot = omega^2 (p - p_g) with constant p_g (the continuous Eq 37).
@@ -352,7 +343,7 @@ class PeriodicGait:
         p0 = np.stack([sx[..., 0], sy[..., 0]], axis=-1)
         v0 = np.stack([sx[..., 1], sy[..., 1]], axis=-1)
         pg = np.stack([sx[..., 2], sy[..., 2]], axis=-1)
-        return _lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
+        return lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
 
 
 @dataclass(frozen=True)
@@ -415,7 +406,7 @@ class RampedGait(PeriodicGait):
         p0 = np.stack([sx[..., 0], sy[..., 0]], axis=-1)
         v0 = np.stack([sx[..., 1], sy[..., 1]], axis=-1)
         pg = np.stack([sx[..., 2], sy[..., 2]], axis=-1)
-        return _lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
+        return lipm_closed_form(p0, v0, pg, self.omega, tau[..., None])
 
 
 # --------------------------------------------------------------------------------------------
@@ -512,51 +503,3 @@ class FootPlacementPlanner:
             d = np.clip(sigma * (u[1] - p_g[1]), *self.lateral_width)
             u[1] = p_g[1] + sigma * d
         return u
-
-
-# --------------------------------------------------------------------------------------------
-# swing-foot trajectory (Eqs 43-44)
-# --------------------------------------------------------------------------------------------
-
-
-def _swing_args(p_start, p_end, height, m):
-    """Validate the swing-trajectory arguments; return arrays (p0, p1, h, m)."""
-    p0 = _array("p_start", p_start, (3,))
-    p1 = _array("p_end", p_end, (3,))
-    h = _scalar("height", height, nonnegative=True)
-    return p0, p1, h, _phase("m", m)
-
-
-def _swing_derivative(p_start, p_end, height, m, order: int) -> np.ndarray:
-    """Return the order-th derivative w.r.t. phase m of the swing position, m.shape + (3,)."""
-    p0, p1, h, m = _swing_args(p_start, p_end, height, m)
-    mm = m[..., None]
-    a, b = np.pi * mm, 2.0 * np.pi * mm
-    # Horizontal blend (Eq 43) and the start/end height blend: s(m) = (1 - cos(pi m)) / 2.
-    # Lift (Eq 44, its left side is the swing height): h (1 - cos(2 pi m)) / 2.
-    if order == 0:
-        s, lift = (1.0 - np.cos(a)) / 2.0, h * (1.0 - np.cos(b)) / 2.0
-    elif order == 1:
-        s, lift = np.pi / 2.0 * np.sin(a), h * np.pi * np.sin(b)
-    else:
-        s, lift = np.pi**2 / 2.0 * np.cos(a), h * 2.0 * np.pi**2 * np.cos(b)
-    out = (p0 if order == 0 else 0.0) + s * (p1 - p0)
-    out[..., 2] += lift[..., 0]
-    return out
-
-
-def swing_position(p_start, p_end, height: float, m) -> np.ndarray:
-    """Return the world swing-foot position [m] (3,) (or (n, 3) for m (n,)) at phase m in [0, 1]."""
-    return _swing_derivative(p_start, p_end, height, m, 0)
-
-
-def swing_velocity(p_start, p_end, height: float, m, duration: float) -> np.ndarray:
-    """Return the world swing-foot velocity [m/s] (3,) at phase m = t / duration, duration [s]."""
-    d = _scalar("duration", duration, positive=True)
-    return _swing_derivative(p_start, p_end, height, m, 1) / d
-
-
-def swing_acceleration(p_start, p_end, height: float, m, duration: float) -> np.ndarray:
-    """Return the world swing-foot acceleration [m/s^2] (3,) at phase m = t / duration [s]."""
-    d = _scalar("duration", duration, positive=True)
-    return _swing_derivative(p_start, p_end, height, m, 2) / (d * d)

@@ -27,7 +27,7 @@ class FallMonitor(LeafSystem):
     """Input "state" [x; v]; output "fall_signals" [tilt deg, COM height m, clearance m].
 
     robot: a RobotModel; nominal_com_height [m] > 0 (the walk's pendulum height z_c);
-    period [s] > 0 of the check (the control period); terrain: a `biped_drake.terrain`
+    period [s] > 0 of the check (the control period); terrain: a `biped_drake.model.terrain`
     Terrain (None: flat ground z = 0), the ground the heights are measured from.
     """
 

@@ -1,7 +1,7 @@
 """ImpulsePlant: the paper's simulator (Eqs 45-49, 65-84) as a discrete Drake LeafSystem.
 
 Every time_step h the discrete update reads the pre-update state (x, v) and the joint torque
-and computes, with the robot's Newton-Euler dynamics (biped_drake.dynamics):
+and computes, with the robot's Newton-Euler dynamics (biped_drake.model.dynamics):
 
   u = [0 (6); tau - D omega]            joint torques minus viscous damping (Eq 62)
   Δf_b = h (u - b(x, v))                the uncontrollable impulse (Eq 66)
@@ -52,28 +52,18 @@ from pydrake.systems.framework import BasicVector, DiscreteStateIndex, LeafSyste
 
 from biped_drake import contact
 from biped_drake._jit import kernel
-from biped_drake.terrain import Flat, Terrain
+from biped_drake.model.dynamics import GRAVITY
+from biped_drake.model.terrain import Flat, Terrain
+from biped_drake.sim.divergence import (
+    MAX_ANGULAR_SPEED,
+    MAX_LINEAR_SPEED,
+    SimulationDiverged,
+    first_excess,
+    likely_cause,
+    torque_excess,
+)
 
-__all__ = [
-    "MAX_ANGULAR_SPEED",
-    "MAX_LINEAR_SPEED",
-    "ImpulsePlant",
-    "SimulationDiverged",
-    "likely_cause",
-    "torque_excess",
-]
-
-# Default speeds no robot of this size reaches (DESIGN "How a run ends"): a state beyond them
-# has diverged (explicit Euler's divergence grows geometrically, so it crosses them within a
-# few steps). The default walk peaks at 0.5 m/s and 5.6 rad/s, a tumbling fall (0.6 m/s at
-# 0.3 s/step) at 1.3 m/s and 13 rad/s; a motor shaft modelled as a joint may spin at a few
-# hundred rad/s. ImpulsePlant's max_linear_speed / max_angular_speed override them.
-MAX_LINEAR_SPEED = 100.0  # [m/s] of the base origin
-MAX_ANGULAR_SPEED = 2000.0  # [rad/s] of the base and of every joint
-
-
-class SimulationDiverged(RuntimeError):
-    """The simulated state left the physical range (non-finite, or impossible speeds)."""
+__all__ = ["ImpulsePlant"]
 
 
 def _positive_step(time_step) -> float:
@@ -118,42 +108,6 @@ def _euler_positions(x, v, h, out):  # pragma: no cover - compiled
     for i in range(3):
         for j in range(3):
             out[3 + 3 * i + j] = A[i, 0] * M[0, j] + A[i, 1] * M[1, j] + A[i, 2] * M[2, j]
-
-
-@kernel
-def _first_excess(v, max_linear, max_angular):  # pragma: no cover - compiled
-    """Return the first index of v = [v_B, omega_B, omega] beyond its bound (or nan), else -1."""
-    for i in range(v.shape[0]):
-        bound = max_linear if i < 3 else max_angular
-        if not abs(v[i]) <= bound:  # also true for nan
-            return i
-    return -1
-
-
-def torque_excess(tau, effort, names=None, factor: float = 10.0) -> str | None:
-    """Return a phrase naming a joint torque over factor x its effort limit (1e3 N m when the
-    model gives none), or None when every torque is in range; names: the joints' names."""
-    tau = np.asarray(tau, dtype=float)
-    if tau.size == 0:
-        return None
-    limit = np.asarray(effort, dtype=float)
-    limit = np.where(np.isfinite(limit) & (limit > 0.0), limit, 1e3)
-    ratio = np.abs(tau) / limit
-    k = int(np.argmax(np.where(np.isnan(ratio), np.inf, ratio)))
-    if ratio[k] <= factor:
-        return None
-    joint = repr(names[k]) if names is not None else str(k)
-    return f"joint torques too large (|tau| = {abs(tau[k]):.3g} N m on joint {joint})"
-
-
-def likely_cause(time_step: float, tau, effort, names=None) -> str:
-    """Return the likely cause of a diverging step, one phrase: torques, time step or contact."""
-    torque = torque_excess(tau, effort, names)
-    if torque is not None:
-        return torque
-    if time_step > 2.0**-9:
-        return f"time step {time_step:g} s too coarse for explicit Euler (the walk needs <= 2^-9 s)"
-    return "unstable contact or controller (torques and time step in range)"
 
 
 @kernel
@@ -208,8 +162,8 @@ def _foot_wrenches(impulse, p_WC, centers, foot_of_point, inv_h, out):  # pragma
 class ImpulsePlant(LeafSystem):
     """The paper's impulse-contact simulator of a RobotModel as a discrete LeafSystem.
 
-    robot: a `biped_drake.robot.RobotModel`; time_step h [s] > 0; terrain: a
-    `biped_drake.terrain.Terrain`; friction μ >= 0; restitution λ in [0, 1]; gravity (3,)
+    robot: a `biped_drake.RobotModel`; time_step h [s] > 0; terrain: a
+    `biped_drake.model.terrain.Terrain`; friction μ >= 0; restitution λ in [0, 1]; gravity (3,)
     [m/s^2] in W. stabilization (beta in [0, 0.25]) and slop [m] >= 0: the penetration
     correction (`contact.penetration_bias`). stick_shortcut, active_set, max_active_set,
     max_iterations, interior_point (opt-in compiled fallback before Clarabel): see
@@ -226,7 +180,7 @@ class ImpulsePlant(LeafSystem):
         terrain: Terrain | None = None,
         friction: float = 0.8,
         restitution: float = 0.0,
-        gravity=(0.0, 0.0, -9.81),
+        gravity=(0.0, 0.0, -GRAVITY),
         *,
         stabilization: float = 0.1,
         slop: float = 1e-4,
@@ -240,13 +194,11 @@ class ImpulsePlant(LeafSystem):
     ):
         super().__init__()
         if not hasattr(robot, "dynamics_terms") or not hasattr(robot, "contact_links"):
-            raise TypeError(
-                f"robot must be a biped_drake.robot.RobotModel, got {type(robot).__name__}"
-            )
+            raise TypeError(f"robot must be a biped_drake.RobotModel, got {type(robot).__name__}")
         h = _positive_step(time_step)
         terrain = Flat() if terrain is None else terrain
         if not isinstance(terrain, Terrain):
-            raise TypeError(f"terrain must be a biped_drake.terrain.Terrain, got {terrain!r}")
+            raise TypeError(f"terrain must be a biped_drake.model.terrain.Terrain, got {terrain!r}")
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
@@ -474,7 +426,7 @@ class ImpulsePlant(LeafSystem):
             # H (or the links' Delassus operator) not positive definite, or a solver failure:
             # at speeds or torques out of range the state has diverged, else the solve failed
             t = context.get_time()
-            fast = _first_excess(v, self.max_linear_speed, self.max_angular_speed) >= 0
+            fast = first_excess(v, self.max_linear_speed, self.max_angular_speed) >= 0
             if fast or torque_excess(tau, self._effort) is not None:
                 raise SimulationDiverged(
                     f"ImpulsePlant: the state diverged at t = {t:.9g} s ({err}); likely cause: "
@@ -484,7 +436,7 @@ class ImpulsePlant(LeafSystem):
                 f"ImpulsePlant: contact solve failed at t = {t:.9g} s: {err}"
             ) from err
 
-        i = _first_excess(v_next, self.max_linear_speed, self.max_angular_speed)
+        i = first_excess(v_next, self.max_linear_speed, self.max_angular_speed)
         if i >= 0:
             self._diverged(context.get_time() + h, v_next, i, tau)
         out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()

@@ -1,0 +1,111 @@
+"""The swing-foot trajectory (paper Eqs 43-44): one compiled kernel, validated front ends.
+
+The free foot moves from its lift-off point p_0 to its landing point p_1 over the swing
+phase m = t / T_sw in [0, 1] with a cosine blend, and rises by a cosine bump:
+
+    p(m) = p_0 + s(m) (p_1 - p_0),  s(m) = (1 - cos(pi m)) / 2                     (Eq 43)
+    p_z(m) += h (1 - cos(2 pi m)) / 2                                             (Eq 44)
+
+(the OCR of Eq 44 writes p_gx for what is the swing height). Position, velocity (d/dt =
+(d/dm) / T_sw) and acceleration are zero-velocity at both ends and continuous.
+
+- `swing_kernel`: the arithmetic, compiled, for one phase (the leg controller's hot path
+  through `swing_reference`) or many;
+- `swing_position`, `swing_velocity`, `swing_acceleration`: validated, vectorized over m.
+
+Frames: world W [m]. Imports: numpy, math, biped_drake._jit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from biped_drake._jit import kernel
+
+__all__ = [
+    "swing_acceleration",
+    "swing_kernel",
+    "swing_position",
+    "swing_reference",
+    "swing_velocity",
+]
+
+
+@kernel
+def swing_kernel(p0, p1, height, m, duration, out) -> None:  # pragma: no cover - compiled
+    """Write [p [m], v [m/s], a [m/s^2]] (3, 3) of Eqs 43-44 at each phase m (n,) into out
+    (n, 3, 3), world frame; duration T_sw [s] > 0. No argument checks."""
+    for j in range(m.shape[0]):
+        a, b = math.pi * m[j], 2.0 * math.pi * m[j]
+        s, lift = (1.0 - math.cos(a)) / 2.0, height * (1.0 - math.cos(b)) / 2.0
+        ds, dlift = math.pi / 2.0 * math.sin(a), height * math.pi * math.sin(b)
+        dds, ddlift = math.pi**2 / 2.0 * math.cos(a), height * 2.0 * math.pi**2 * math.cos(b)
+        for i in range(3):
+            d = p1[i] - p0[i]
+            out[j, 0, i] = p0[i] + s * d
+            out[j, 1, i] = ds * d
+            out[j, 2, i] = dds * d
+        out[j, 0, 2] += lift
+        out[j, 1, 2] += dlift
+        out[j, 2, 2] += ddlift
+        for i in range(3):
+            out[j, 1, i] /= duration
+            out[j, 2, i] /= duration * duration
+
+
+def swing_reference(p_start, p_end, height: float, m: float, duration: float):
+    """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m.
+
+    The leg controller's per-tick call: no argument checks (the schedule gives m in [0, 1],
+    the plan the end points).
+    """
+    out = np.empty((1, 3, 3))
+    swing_kernel(p_start, p_end, float(height), np.array([float(m)]), float(duration), out)
+    return out[0, 0], out[0, 1]
+
+
+def _finite_vector(name: str, value) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a finite 3-vector [m], got {value!r}")
+    return a
+
+
+def _swing(p_start, p_end, height, m, duration) -> tuple[np.ndarray, tuple]:
+    """Validate and evaluate; return ((n, 3, 3) states, the leading shape of m)."""
+    p0, p1 = _finite_vector("p_start", p_start), _finite_vector("p_end", p_end)
+    h = float(height)
+    if not (math.isfinite(h) and h >= 0.0):
+        raise ValueError(f"height must be finite and >= 0 [m], got {height!r}")
+    T = float(duration)
+    if not (math.isfinite(T) and T > 0.0):
+        raise ValueError(f"duration must be finite and > 0 [s], got {duration!r}")
+    mm = np.asarray(m, dtype=float)
+    if mm.ndim > 1:
+        raise ValueError(f"phase m must be a scalar or a 1-D array, got shape {mm.shape}")
+    if not np.all(np.isfinite(mm)) or np.any((mm < 0.0) | (mm > 1.0)):
+        raise ValueError(f"phase m must lie in [0, 1], got {m!r}")
+    flat = np.ascontiguousarray(mm.reshape(-1))
+    out = np.empty((flat.shape[0], 3, 3))
+    swing_kernel(p0, p1, h, flat, T, out)
+    return out, mm.shape
+
+
+def swing_position(p_start, p_end, height: float, m) -> np.ndarray:
+    """Return the world swing-foot position [m] (3,) (or m.shape + (3,)) at phase m in [0, 1]."""
+    out, shape = _swing(p_start, p_end, height, m, 1.0)
+    return out[:, 0].reshape(shape + (3,))
+
+
+def swing_velocity(p_start, p_end, height: float, m, duration: float) -> np.ndarray:
+    """Return the world swing-foot velocity [m/s] (3,) at phase m = t / duration, duration [s]."""
+    out, shape = _swing(p_start, p_end, height, m, duration)
+    return out[:, 1].reshape(shape + (3,))
+
+
+def swing_acceleration(p_start, p_end, height: float, m, duration: float) -> np.ndarray:
+    """Return the world swing-foot acceleration [m/s^2] (3,) at phase m = t / duration [s]."""
+    out, shape = _swing(p_start, p_end, height, m, duration)
+    return out[:, 2].reshape(shape + (3,))

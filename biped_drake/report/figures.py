@@ -1,0 +1,179 @@
+"""The paper's figures of a walking run (Figs 8-9), the forces figure, and write_figures.
+
+matplotlib's object API only (no pyplot, no global backend change: ``Figure.savefig``
+renders with Agg). Input: the log dict of `biped_drake.report.metrics`.
+
+Imports: numpy, matplotlib, biped_drake.report (metrics, results, snapshots).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
+from biped_drake.report.metrics import SOLE_SIZE, check_log, runs, sole_corners, touchdowns
+
+__all__ = ["plot_com", "plot_forces", "plot_zmp", "write_figures"]
+
+
+def _figure(*args, **kwargs):
+    """Return a matplotlib Figure not registered with pyplot (renders with Agg on savefig)."""
+    from matplotlib.figure import Figure
+
+    return Figure(*args, **kwargs)
+
+
+def _save(fig, path) -> Path:
+    """Save fig as PNG to path (parents created) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return path
+
+
+_COLORS = {RIGHT: "tab:red", LEFT: "tab:blue"}
+
+
+def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
+    """Save Fig. 8: the ZMP path over the footprints at touchdown, top view (x, y [m])."""
+    from matplotlib.patches import Patch, Polygon
+
+    L = check_log(log)
+    s = L["support"]
+    fig = _figure(figsize=(10, 4))
+    ax = fig.add_subplot()
+    prints = [(0, RIGHT), (0, LEFT)] if s[0] != NONE else []
+    prints += list(zip(*touchdowns(s), strict=True))
+    for i, foot in prints:
+        key = "right" if foot == RIGHT else "left"
+        yaw = L.get(f"foot_yaw_{key}")
+        corners = sole_corners(L[f"foot_{key}"][i], None if yaw is None else yaw[i], size)
+        ax.add_patch(
+            Polygon(corners, closed=True, fill=True, alpha=0.15, color=_COLORS[foot], lw=1.0)
+        )
+    zmp = np.where((s == NONE)[:, None], np.nan, L["zmp"][:, :2])
+    ax.plot(L["com"][:, 0], L["com"][:, 1], color="0.5", ls="--", lw=1.0, label="COM")
+    ax.plot(zmp[:, 0], zmp[:, 1], color="k", lw=1.0, label="ZMP")
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [
+        Patch(color=_COLORS[RIGHT], alpha=0.3, label="right footprint"),
+        Patch(color=_COLORS[LEFT], alpha=0.3, label="left footprint"),
+    ]
+    ax.legend(handles=handles, loc="upper left", fontsize="small", ncol=4)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Trajectory of the zero moment point (cf. paper Fig. 8)")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _inset_window(L) -> tuple[float, float]:
+    """Return a time window [s] of two step periods around 3/4 of the run (magnified view)."""
+    t = L["t"]
+    idx, _ = touchdowns(L["support"])
+    period = float(np.median(np.diff(t[idx]))) if idx.size > 1 else 0.5
+    mid = t[0] + 0.75 * (t[-1] - t[0])
+    half = min(period, 0.25 * (t[-1] - t[0]))
+    return mid - half, mid + half
+
+
+def plot_com(log, path, *, inset: tuple[float, float] | None = None) -> Path:
+    """Save Fig. 9: COM x, y [m] vs time [s] with the reference (a-b), magnified (c-d)."""
+    L = check_log(log)
+    t, com, ref = L["t"], L["com"], L["com_ref"]
+    t0, t1 = inset if inset is not None else _inset_window(L)
+    sel = (t >= t0) & (t <= t1)
+    fig = _figure(figsize=(11, 6.5))
+    axes = fig.subplots(2, 2, gridspec_kw={"width_ratios": [2.2, 1.0]})
+    for k, name in enumerate(("x", "y")):
+        ax, zoom = axes[k, 0], axes[k, 1]
+        ax.plot(t, ref[:, k], color="tab:orange", ls="--", lw=1.2, label="reference")
+        ax.plot(t, com[:, k], color="tab:blue", lw=1.0, label="COM")
+        ax.set_ylabel(f"COM {name} [m]")
+        ax.set_title(f"({'ab'[k]}) COM {name}", fontsize="medium", loc="left")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        ax.axvspan(t0, t1, color="0.5", alpha=0.15, lw=0)
+        zoom.set_title(f"({'cd'[k]}) magnified, {t0:.2f}-{t1:.2f} s", fontsize="medium", loc="left")
+        zoom.grid(True, alpha=0.3)
+        zoom.set_ylabel(f"COM {name} [m]")
+        if np.count_nonzero(sel) >= 2:
+            zoom.plot(t[sel], ref[sel, k], color="tab:orange", ls="--", lw=1.2)
+            zoom.plot(t[sel], com[sel, k], color="tab:blue", lw=1.0)
+            zoom.set_xlim(t0, t1)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle("Trajectory of the center of mass (cf. paper Fig. 9)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_forces(log, path) -> Path:
+    """Save the normal force f_z [N] of each foot vs time [s], support phases shaded."""
+    from matplotlib.patches import Patch
+
+    L = check_log(log)
+    t, s = L["t"], L["support"]
+    fig = _figure(figsize=(10, 4))
+    ax = fig.add_subplot()
+    shade = {DOUBLE: ("0.6", "double support"), RIGHT: ("tab:red", "right support")}
+    shade[LEFT] = ("tab:blue", "left support")
+    for code, (color, _) in shade.items():
+        for a, b in runs(s == code):
+            ax.axvspan(t[a], t[min(b, t.size - 1)], color=color, alpha=0.12, lw=0)
+    ax.plot(t, L["wrench_right"][:, 2], color="tab:red", lw=1.0, label="right foot f_z")
+    ax.plot(t, L["wrench_left"][:, 2], color="tab:blue", lw=1.0, label="left foot f_z")
+    ax.plot(
+        t,
+        L["wrench_right"][:, 2] + L["wrench_left"][:, 2],
+        color="k",
+        lw=0.8,
+        alpha=0.6,
+        label="sum",
+    )
+    total = L["wrench_right"][:, 2] + L["wrench_left"][:, 2]
+    loaded = total[s != NONE]
+    if loaded.size and np.median(loaded) > 0:  # impact peaks would flatten the plot: clip them
+        top = 3.0 * float(np.median(loaded))
+        if total.max() > top:
+            ax.set_ylim(top=top)
+            ax.text(
+                0.01,
+                0.97,
+                f"impact peaks up to {total.max():.0f} N clipped",
+                transform=ax.transAxes,
+                va="top",
+                fontsize="x-small",
+            )
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Patch(color=c, alpha=0.25, label=lab) for c, lab in shade.values()]
+    ax.legend(
+        handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize="small", ncol=6
+    )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("normal force f_z [N]")
+    ax.set_title("Foot normal forces applied by the plant; support phases shaded")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def write_figures(log, out_dir, robot=None) -> list[Path]:
+    """Write zmp.png, com.png, forces.png (and snapshots.png given the robot); return paths."""
+    out = Path(out_dir)
+    L = check_log(log)
+    paths = [
+        plot_zmp(L, out / "zmp.png"),
+        plot_com(L, out / "com.png"),
+        plot_forces(L, out / "forces.png"),
+    ]
+    if robot is not None:
+        from biped_drake.report.snapshots import plot_snapshots
+
+        paths.append(plot_snapshots(L, out / "snapshots.png", robot))
+    return paths

@@ -1,0 +1,182 @@
+"""The walking diagram: plant, footstep planner, posture controller, leg controller, loggers.
+
+    plant --state--> FootstepPlanner --plan--> PostureController --foot_wrench_ref-->
+      ^                     |                        |                      |
+      |                     +--------plan----------> LegController <--------+
+      +------------------------------ joint_torque ------------+
+    plant --state--> FallMonitor (ends the run at a fall), DynamicsVerifier, loggers, Meshcat
+
+`build_walking_diagram(config)` only wires (the parts come from `walking.setup`);
+`make_plant(config, robot)` builds the plant of ``config.plant``.
+
+Imports: pydrake.systems, biped_drake (config, control, model, sim, viz, walking).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from biped_drake.config import ConfigError, WalkConfig
+from biped_drake.control.posture import FootWrenchQP, PostureGains
+from biped_drake.model.robot import RobotModel
+from biped_drake.sim.verify import DynamicsVerifier
+from biped_drake.viz.meshcat import add_visualization
+from biped_drake.walking.controllers import FootstepPlanner, LegController, PostureController
+from biped_drake.walking.monitor import FallMonitor
+from biped_drake.walking.setup import WalkingSetup, make_setup
+
+__all__ = ["WalkingDiagram", "build_walking_diagram", "make_plant"]
+
+
+@dataclass
+class WalkingDiagram:
+    """The built diagram and handles to its parts."""
+
+    diagram: Diagram
+    setup: WalkingSetup
+    plant: object
+    planner: FootstepPlanner
+    posture: PostureController
+    legs: LegController
+    loggers: dict
+    meshcat: object = None
+    visualization: object = None  # biped_drake.viz.meshcat.Visualization when meshcat is given
+    verifier: DynamicsVerifier | None = None  # None when config.verify_every == 0
+    monitor: FallMonitor | None = None  # ends the simulation at a fall
+
+
+def make_plant(config: WalkConfig, robot: RobotModel):
+    """Return the plant of config.plant: "impulse" (the paper's, default) or "drake" (SAP).
+
+    Both have the same ports (input "joint_torque"; outputs "state", "foot_wrenches",
+    "contact_impulses", "contact_active") and set_state(context, x, v).
+    """
+    from biped_drake.model.terrain import Flat
+
+    c = config.contact
+    if config.plant == "impulse":
+        from biped_drake.sim.impulse_plant import ImpulsePlant
+
+        return ImpulsePlant(
+            robot, time_step=config.time_step, terrain=Flat(), friction=c.friction,
+            restitution=c.restitution, interior_point=c.interior_point,
+        )  # fmt: skip
+    if config.plant == "drake":
+        from biped_drake.sim.drake_plant import DrakePlant
+
+        return DrakePlant(
+            robot, time_step=config.time_step, friction=c.friction, restitution=c.restitution
+        )
+    raise ConfigError("plant", f"must be 'impulse' or 'drake', got {config.plant!r}")
+
+
+def build_walking_diagram(
+    config: WalkConfig, robot: RobotModel | None = None, meshcat=None
+) -> WalkingDiagram:
+    """Return the walking diagram built from config (and the robot, if already loaded)."""
+    setup = make_setup(config, robot)
+    robot = setup.robot
+    p = config.posture
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(make_plant(config, robot))
+    plant.set_name("plant")
+    planner = builder.AddSystem(
+        FootstepPlanner(
+            robot,
+            setup.legs,
+            setup.schedule,
+            setup.planner,
+            setup.initial_plan,
+            disturbance_gain=config.gait.disturbance_gain,
+        )  # fmt: skip
+    )
+    planner.set_name("footstep_planner")
+    foot = robot.feet[0]
+    qp = FootWrenchQP(
+        mu=config.contact.friction * 0.9,  # a margin on the model's friction
+        mu_yaw=p.yaw_friction,
+        d_x=foot.half_length - p.zmp_margin,
+        d_y=foot.half_width - p.zmp_margin,
+        weights=p.weights,
+        eps=p.eps,
+    )
+    gains = PostureGains(p.kp_com, p.kd_com, p.kp_att, p.kd_att)
+    posture = builder.AddSystem(
+        PostureController(
+            robot,
+            setup.legs,
+            setup.schedule,
+            setup.reference,
+            qp,
+            gains,
+            setup.inertia,
+            control_ticks=config.control_ticks,
+        )  # fmt: skip
+    )
+    posture.set_name("posture_controller")
+    theta_rest = setup.x0[12:].copy()
+    legs = builder.AddSystem(
+        LegController(
+            robot,
+            setup.legs,
+            setup.schedule,
+            theta_rest,
+            config.gait.swing_height,
+            control_ticks=config.control_ticks,
+        )  # fmt: skip
+    )
+    legs.set_name("leg_controller")
+    state = plant.GetOutputPort("state")
+    builder.Connect(state, planner.GetInputPort("state"))
+    builder.Connect(state, posture.GetInputPort("state"))
+    builder.Connect(planner.GetOutputPort("plan"), posture.GetInputPort("plan"))
+    builder.Connect(state, legs.GetInputPort("state"))
+    builder.Connect(planner.GetOutputPort("plan"), legs.GetInputPort("plan"))
+    builder.Connect(posture.GetOutputPort("foot_wrench_ref"), legs.GetInputPort("foot_wrench_ref"))
+    builder.Connect(legs.GetOutputPort("joint_torque"), plant.get_input_port())
+    period = config.time_step * config.control_ticks
+    loggers = {
+        "state": LogVectorOutput(state, builder, period),
+        "foot_wrenches": LogVectorOutput(plant.GetOutputPort("foot_wrenches"), builder, period),
+        "com_target": LogVectorOutput(posture.GetOutputPort("com_target"), builder, period),
+        "wrench_ref": LogVectorOutput(posture.GetOutputPort("foot_wrench_ref"), builder, period),
+        "plan": LogVectorOutput(planner.GetOutputPort("plan"), builder, period),
+    }
+    # The fall watch (DESIGN "How a run ends"): checked every control period, it ends the
+    # simulation at a fall; its signals are logged with the rest.
+    monitor = builder.AddSystem(FallMonitor(robot, setup.z_c, period))
+    monitor.set_name("fall_monitor")
+    builder.Connect(state, monitor.GetInputPort("state"))
+    loggers["fall_signals"] = LogVectorOutput(
+        monitor.GetOutputPort("fall_signals"), builder, period
+    )
+    verifier = None
+    if config.verify_every:
+        # The MultibodyPlant check of the Newton-Euler H and b at the simulated states
+        # (DESIGN: "a MultibodyPlant ... to verify the custom dynamics"), logged with the rest.
+        verifier = builder.AddSystem(
+            DynamicsVerifier(robot, config.time_step, every=config.verify_every)
+        )
+        verifier.set_name("dynamics_verifier")
+        builder.Connect(state, verifier.GetInputPort("state"))
+        loggers["dynamics_error"] = LogVectorOutput(
+            verifier.GetOutputPort("relative_error"), builder, period
+        )
+    for name, lg in loggers.items():
+        lg.set_name(f"log_{name}")
+    viz = None
+    if meshcat is not None:
+        viz = add_visualization(
+            builder, robot, state, meshcat,
+            foot_wrench_port=plant.GetOutputPort("foot_wrenches"),
+            com_ref_port=posture.GetOutputPort("com_target"),
+            plan_port=planner.GetOutputPort("plan"),
+        )  # fmt: skip
+    diagram = builder.Build()
+    diagram.set_name("biped_walking")
+    return WalkingDiagram(
+        diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz, verifier, monitor
+    )

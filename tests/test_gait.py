@@ -1,0 +1,43 @@
+"""The gait schedule on the tick grid and the quintic of the initial movement (biped_drake.gait)."""
+
+import numpy as np
+import pytest
+
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, quintic
+
+
+def test_schedule_phases():
+    """The schedule counts ticks: double support, then swing from m = 0 up to landing."""
+    s = GaitSchedule.from_seconds(2**-10, 1.0, 0.5, 0.05, "right")
+    assert s.step_ticks == 512 and s.ds_ticks == 51 and s.start_ticks == 1024
+    assert s.phase(0).step == -1 and s.phase(1023).support == DOUBLE
+    p = s.phase(1024)
+    assert (p.step, p.support, p.step_start) == (0, DOUBLE, True)
+    p = s.phase(1024 + 51)
+    assert (p.support, p.swing_phase) == (RIGHT, 0.0)
+    p = s.phase(1024 + 511)
+    assert p.support == RIGHT and 0.99 < p.swing_phase < 1.0
+    p = s.phase(1024 + 512)
+    assert (p.step, p.stance, p.step_start) == (1, LEFT, True)
+    with pytest.raises(ValueError, match="double_support"):
+        GaitSchedule.from_seconds(2**-10, 1.0, 0.5, 0.6)
+    with pytest.raises(ValueError, match="first_support"):
+        GaitSchedule.from_seconds(2**-10, 1.0, 0.5, 0.05, "middle")
+
+
+def test_quintic_boundary_conditions():
+    """The quintic meets both end states exactly and its derivatives match (FD)."""
+    p, v, a = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, np.array([0.0, 1.5]))
+    assert (
+        np.allclose(p, [1.0, 2.0]) and np.allclose(v, [0.5, -0.3]) and np.allclose(a, [-0.2, 0.7])
+    )
+    t, h = 0.6, 1e-6
+    pp, vp, _ = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, t + h)
+    pm, vm, _ = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, t - h)
+    _, v0, a0 = quintic(1.0, 0.5, -0.2, 2.0, -0.3, 0.7, 1.5, t)
+    assert abs((pp - pm) / (2 * h) - v0) < 1e-8 and abs((vp - vm) / (2 * h) - a0) < 1e-8
+
+
+# --------------------------------------------------------------------------------------------
+# The leg chain, the IK and the force control against full-body references
+# --------------------------------------------------------------------------------------------

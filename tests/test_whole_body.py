@@ -1,0 +1,141 @@
+"""Whole-body force control (biped_drake.control.whole_body): wrenches, servo, references."""
+
+import numpy as np
+import pytest
+from conftest import random_state, rotation_exp
+
+from biped_drake.control.whole_body import (
+    WholeBodyForceControl,
+    point_bias_acceleration,
+    spatial_velocities_and_bias,
+)
+from biped_drake.gait import DOUBLE, LEFT, RIGHT
+from biped_drake.model.legs import Leg, foot_jacobian, solve_leg_ik
+
+
+def test_bias_acceleration_finite_difference(robot, legs):
+    """Jdot v of the sole (vdot = 0) equals d/dt (J v) along the motion (central FD)."""
+    rng = np.random.default_rng(2)
+    x, v = random_state(robot, rng)
+    foot = legs[RIGHT].foot
+
+    def sole_velocity(eps):
+        x2 = x.copy()
+        x2[0:3] += eps * v[0:3]
+        x2[3:12] = (rotation_exp(eps * v[3:6]) @ x[3:12].reshape(3, 3)).ravel()
+        x2[12:] += eps * v[6:]
+        kin = robot.kinematics(x2)
+        return foot_jacobian(robot, kin, foot) @ v
+
+    kin = robot.kinematics(x)
+    V, A0 = spatial_velocities_and_bias(kin, v)
+    p = robot.foot_pose(kin, foot)[1]
+    a = point_bias_acceleration(V[foot.link], A0[foot.link], p)
+    h = 1e-6
+    fd = (sole_velocity(h) - sole_velocity(-h)) / (2 * h)
+    assert np.allclose(a, fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+
+
+def test_force_control_realizes_wrenches(robot, legs):
+    """With the computed torque, the dynamics (Eq 7) with the reference wrenches hold,
+    the support soles do not accelerate, and the servo joints get their accelerations."""
+    rng = np.random.default_rng(4)
+    x, v = random_state(robot, rng)
+    wbc = WholeBodyForceControl(robot, legs)
+    W = rng.normal(size=6) * [10, 10, 100, 2, 2, 1]
+    qdd = rng.normal(size=20)
+    tau, vdot = wbc.torque(x, v, {RIGHT: W}, qdd, sole_damping=0.0)
+    kin = robot.kinematics(x)
+    H, b = robot.mass_matrix(x), robot.bias(x, v)
+    J = foot_jacobian(robot, kin, legs[RIGHT].foot)
+    uE = J[3:].T @ W[:3] + J[:3].T @ W[3:]
+    u = np.r_[np.zeros(6), tau - robot.damping * v[6:]]
+    assert np.allclose(H @ vdot + b, u + uE, atol=1e-9 * np.abs(b).max())
+    V, A0 = spatial_velocities_and_bias(kin, v)
+    acc = J @ vdot + point_bias_acceleration(
+        V[legs[RIGHT].foot.link],
+        A0[legs[RIGHT].foot.link],
+        robot.foot_pose(kin, legs[RIGHT].foot)[1],
+    )
+    assert np.abs(acc).max() < 1e-9
+    servo = np.setdiff1d(np.arange(20), legs[RIGHT].joints)
+    assert np.allclose(vdot[6 + servo], qdd[servo], atol=1e-9)
+
+
+def reference_torque(robot, legs, x, v, support, qdd, sole_damping):
+    """Eq 7 with the support soles' rows, solved as a dense system from H, b and J (numpy)."""
+    kin = robot.kinematics(x)
+    H, b = robot.mass_matrix(x, kin), robot.bias(x, v, kin)
+    V, A0 = spatial_velocities_and_bias(kin, v)
+    nv = robot.num_velocities
+    uE, rows, rhs = np.zeros(nv), [H[:6]], []
+    unknown = list(range(6))
+    for side, W in support.items():
+        leg = legs[side]
+        J = foot_jacobian(robot, kin, leg.foot)
+        uE += J[3:].T @ W[:3] + J[:3].T @ W[3:]
+        p = robot.foot_pose(kin, leg.foot)[1]
+        rows.append(J)
+        rhs.append(
+            -sole_damping * (J @ v)
+            - point_bias_acceleration(V[leg.foot.link], A0[leg.foot.link], p)
+        )
+        unknown += list(leg.cols)
+    known = np.setdiff1d(np.arange(6, nv), unknown)
+    vdot = np.zeros(nv)
+    vdot[known] = qdd[known - 6]
+    A = np.vstack(rows)
+    r = np.concatenate([uE[:6] - b[:6]] + rhs) - A[:, known] @ vdot[known]
+    vdot[unknown] = np.linalg.lstsq(A[:, unknown], r, rcond=None)[0]
+    return H[6:] @ vdot + b[6:] - uE[6:] + robot.damping * v[6:], vdot
+
+
+@pytest.mark.parametrize("sides", [(), (RIGHT,), (LEFT,), (RIGHT, LEFT), (LEFT, RIGHT)])
+def test_force_control_matches_dense_reference(robot, legs, sides):
+    """The kernel's torques and accelerations equal the dense numpy solution of the same
+    system (1e-9 relative: rounding of a system with condition ~1e4)."""
+    rng = np.random.default_rng(13)
+    wbc = WholeBodyForceControl(robot, legs)
+    for _ in range(5):
+        x, v = random_state(robot, rng)
+        support = {s: rng.normal(size=6) * [10, 10, 100, 2, 2, 1] for s in sides}
+        qdd = rng.normal(size=20) * 10
+        tau, vdot = wbc.torque(x, v, support, qdd, sole_damping=20.0)
+        tau_ref, vdot_ref = reference_torque(robot, legs, x, v, support, qdd, 20.0)
+        assert np.abs(tau - tau_ref).max() < 1e-9 * np.abs(tau_ref).max()
+        assert np.abs(vdot - vdot_ref).max() < 1e-9 * np.abs(vdot_ref).max()
+
+
+def test_torque_phase_equals_torque(robot, legs):
+    """torque_phase(code, [W_R; W_L]) is torque with that support's dict (exactly)."""
+    rng = np.random.default_rng(14)
+    wbc = WholeBodyForceControl(robot, legs)
+    x, v = random_state(robot, rng)
+    W = rng.normal(size=12) * 50
+    qdd = rng.normal(size=20)
+    cases = {DOUBLE: {RIGHT: W[:6], LEFT: W[6:]}, RIGHT: {RIGHT: W[:6]}, LEFT: {LEFT: W[6:]}}
+    for code, support in cases.items():
+        assert np.array_equal(
+            wbc.torque_phase(x, v, code, W, qdd), wbc.torque(x, v, support, qdd)[0]
+        )
+    with pytest.raises(ValueError, match="qdd_servo"):
+        wbc.torque(x, v, {RIGHT: W[:6]}, qdd[:19])
+    with pytest.raises(ValueError, match="wrench"):
+        wbc.torque_phase(x, v, DOUBLE, W[:6], qdd)
+
+
+def test_force_control_non_square_system_uses_least_squares(robot, legs):
+    """A support leg without its last joint (then a servo joint) gives an overdetermined
+    system; the least-squares fallback equals the dense reference (1e-9 relative: rounding)."""
+    rng = np.random.default_rng(15)
+    full = legs[RIGHT]
+    short = Leg(RIGHT, full.foot, full.joints[:5], full.cols[:5])
+    sub = {RIGHT: short, LEFT: legs[LEFT]}
+    x, v = random_state(robot, rng)
+    support = {RIGHT: rng.normal(size=6) * 20}
+    qdd = rng.normal(size=20)
+    tau, vdot = WholeBodyForceControl(robot, sub).torque(x, v, support, qdd)
+    tau_ref, vdot_ref = reference_torque(robot, sub, x, v, support, qdd, 20.0)
+    assert np.abs(tau - tau_ref).max() < 1e-9 * np.abs(tau_ref).max()
+    with pytest.raises(ValueError, match="revolute joints"):
+        solve_leg_ik(robot, x, short, np.eye(3), np.zeros(3))
