@@ -52,6 +52,8 @@ FLAG_OF_FIELD = {
     "gait.double_support": "--double-support",
     "model": "--model",
     "plant": "--plant",
+    "terrain": "--terrain",
+    "pushes": "--push",
 }
 _DEST_OF_FLAG = {
     "--duration": "duration",
@@ -60,6 +62,8 @@ _DEST_OF_FLAG = {
     "--double-support": "double_support",
     "--model": "model",
     "--plant": "plant",
+    "--terrain": "terrain",
+    "--push": "push",
 }
 
 
@@ -142,8 +146,27 @@ def build_parser(prog: str = "walk") -> argparse.ArgumentParser:
         "--meshcat", action="store_const", const=True, default=None, help="view in Meshcat"
     )
     p.add_argument("--plant", choices=("impulse", "drake"), help="contact plant (impulse)")
+    p.add_argument(
+        "--terrain",
+        metavar="SPEC",
+        help="the world of both plants (flat); the controller is blind to it. " + _terrain_help(),
+    )
+    p.add_argument(
+        "--push",
+        action="append",
+        metavar="T,FX,FY,FZ,DURATION[,BODY]",
+        help="push the robot: force [N] in W from T [s] for DURATION [s] on BODY (the base); "
+        "repeatable; added to the config's pushes",
+    )
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     return p
+
+
+def _terrain_help() -> str:
+    """Return the terrain grammar in one line (no pydrake import)."""
+    from biped_drake.model.terrain import TERRAIN_SPEC_HELP
+
+    return " ".join(TERRAIN_SPEC_HELP.split())
 
 
 def config_from_args(args: argparse.Namespace):
@@ -167,9 +190,13 @@ def config_from_args(args: argparse.Namespace):
             config.plant = args.plant
         if args.meshcat is not None:
             config.meshcat = args.meshcat
+        if args.terrain is not None:
+            config.terrain = args.terrain
+        for text in args.push or ():
+            config.pushes.append(_push_config(text))
         config.validate()
     except ConfigError as err:
-        flag = FLAG_OF_FIELD.get(err.field)
+        flag = FLAG_OF_FIELD.get(err.field) or FLAG_OF_FIELD.get(err.field.split("[")[0])
         if flag in given:
             raise UsageError(f"argument {flag}: {err}") from None
         raise UsageError(str(err)) from None
@@ -183,6 +210,18 @@ def config_from_args(args: argparse.Namespace):
     if Path(config.model).name != config.model:  # a path, not a shipped name: make it absolute
         config.model = str(path)
     return config
+
+
+def _push_config(text: str):
+    """Return the PushConfig of a --push value; raise ConfigError("pushes", ...) if bad."""
+    from biped_drake.config import ConfigError, PushConfig
+    from biped_drake.sim.disturbances import parse_push
+
+    try:
+        push = parse_push(text)
+    except ValueError as err:
+        raise ConfigError("pushes", str(err)) from None
+    return PushConfig(push.time, list(push.force), push.duration, push.body)
 
 
 def load_robot(config, flag_given: bool = True):
@@ -205,6 +244,16 @@ def load_robot(config, flag_given: bool = True):
             reason = f"{path}: {reason}"
         raise UsageError(f"{where}{reason}") from None
     return robot
+
+
+def _check_push_bodies(config, robot, where: str) -> None:
+    """Raise UsageError if a push names a body the robot does not have."""
+    for i, push in enumerate(config.pushes):
+        if push.body and push.body not in robot.link_names:
+            raise UsageError(
+                f"argument {where}: pushes[{i}].body: no link named {push.body!r} in "
+                f"{Path(config.model).name} (links: {', '.join(robot.link_names)})"
+            )
 
 
 def resolve_out(text: str | None, overwrite: bool) -> tuple[Path, bool]:
@@ -316,6 +365,7 @@ def walk_main(argv=None, *, run_walk=None, prog: str = "walk") -> int:
         args = parser.parse_args(argv)
         config = config_from_args(args)
         robot = load_robot(config, flag_given=args.model is not None)
+        _check_push_bodies(config, robot, "--push" if args.push else "pushes")
         out, default = resolve_out(args.out, args.overwrite)
     except UsageError as err:
         print(f"{prog}: error: {err} (see --help)", file=sys.stderr)

@@ -35,6 +35,7 @@ __all__ = [
     "ContactConfig",
     "GaitConfig",
     "PostureConfig",
+    "PushConfig",
     "WalkConfig",
     "config_to_dict",
     "dump_config",
@@ -44,7 +45,6 @@ __all__ = [
 PLANTS = ("impulse", "drake")
 MAX_TIME_STEP = 0.002  # [s] the coarsest plant step the default walk runs at (2^-8 diverges)
 SUPPORT_FEET = ("right", "left")
-TERRAINS = ("flat",)  # "slope:<deg>" is planned; rejected with a clear message until then
 
 
 class ConfigError(ValueError):
@@ -193,6 +193,9 @@ class PostureConfig:
     eps: float = 1e-3  # [-] weight of the left/right balance term (Eq 24)
     zmp_margin: float = 0.01  # [m] shrinks the ZMP box half-sizes d_x, d_y of each sole
     yaw_friction: float = 0.05  # [m] mu', bound of |n_z| per unit f_z (yaw friction)
+    # [-] the QP's friction coefficient is this fraction of the contact's (a margin: the
+    # wrench it asks for stays inside the cone the plant enforces)
+    friction_margin: float = 0.9
 
     def __post_init__(self):
         for name in ("kp_com", "kd_com", "kp_att", "kd_att", "weights"):
@@ -208,6 +211,7 @@ class PostureConfig:
         _in_range(p + "eps", self.eps, 0.0, lo_open=True)
         _in_range(p + "zmp_margin", self.zmp_margin, 0.0, 0.05, hi_open=True, unit="m")
         _in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
+        _in_range(p + "friction_margin", self.friction_margin, 0.0, 1.0, lo_open=True)
 
 
 @dataclass
@@ -216,7 +220,6 @@ class ContactConfig:
 
     friction: float = 0.8  # [-] Coulomb friction coefficient mu
     restitution: float = 0.0  # [-] restitution coefficient lambda, 0 = plastic impact
-    terrain: str = "flat"  # "flat" ("slope:<deg>" is planned, not supported yet)
     # impulse plant only: the steps its exact shortcuts do not certify are solved by the
     # compiled interior point (True) instead of Clarabel through MathematicalProgram (False)
     interior_point: bool = False
@@ -233,9 +236,34 @@ class ContactConfig:
             raise ConfigError(
                 p + "interior_point", f"must be true or false, got {self.interior_point!r}"
             )
-        if isinstance(self.terrain, str) and self.terrain.startswith("slope:"):
-            raise ConfigError(p + "terrain", f"{self.terrain!r}: slopes are not supported yet")
-        _choice(p + "terrain", self.terrain, TERRAINS)
+
+
+@dataclass
+class PushConfig:
+    """A push on the robot (`biped_drake.sim.disturbances.Push`): DESIGN "Disturbances"."""
+
+    time: float = 0.0  # [s] start
+    force: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # [N] in W
+    duration: float = 0.1  # [s]
+    body: str = ""  # link name; "" = the base (torso)
+
+    def __post_init__(self):
+        self.force = _as_float_list(self.force)
+
+    def validate(self, prefix: str = "pushes[0]") -> None:
+        """Raise ConfigError naming the first invalid field; return None when all are valid."""
+        p = f"{prefix}."
+        _in_range(p + "time", self.time, 0.0, unit="s")
+        _vector(p + "force", self.force, 3)
+        _in_range(p + "duration", self.duration, 0.0, lo_open=True, unit="s")
+        if not isinstance(self.body, str):
+            raise ConfigError(p + "body", f"must be a link name, got {self.body!r}")
+
+    def push(self):
+        """Return this push as a `biped_drake.sim.disturbances.Push`."""
+        from biped_drake.sim.disturbances import Push
+
+        return Push(self.time, tuple(self.force), self.duration, self.body)
 
 
 @dataclass
@@ -254,6 +282,19 @@ class WalkConfig:
     # plant steps between checks of the Newton-Euler H, b against MultibodyPlant (the
     # diagram's DynamicsVerifier; 512 = every 0.5 s); 0 = no verifier in the diagram
     verify_every: int = 512
+    # the world of both plants: a terrain spec (biped_drake.model.terrain.terrain_from_spec,
+    # e.g. "step:0.02" or "slope:5"); the controller is blind to it (assumes z = 0)
+    terrain: str = "flat"
+    pushes: list[PushConfig] = field(default_factory=list)  # pushes on the robot
+
+    def terrain_model(self):
+        """Return the Terrain of the ``terrain`` spec (ConfigError naming the field if bad)."""
+        from biped_drake.model.terrain import terrain_from_spec
+
+        try:
+            return terrain_from_spec(self.terrain)
+        except (TypeError, ValueError) as err:
+            raise ConfigError("terrain", str(err)) from None
 
     def __post_init__(self):
         self.validate()
@@ -300,6 +341,26 @@ class WalkConfig:
         k = self.verify_every
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ConfigError("verify_every", f"must be an integer >= 0 (plant steps), got {k!r}")
+        self.terrain_model()
+        self._validate_pushes()
+
+    def _validate_pushes(self) -> None:
+        """Raise ConfigError for a bad push, one after the run, or pushes on two bodies."""
+        if not isinstance(self.pushes, list):
+            raise ConfigError("pushes", f"must be a list of pushes, got {self.pushes!r}")
+        for i, push in enumerate(self.pushes):
+            name = f"pushes[{i}]"
+            if not isinstance(push, PushConfig):
+                raise ConfigError(name, f"must be a PushConfig, got {type(push).__name__}")
+            push.validate(name)
+            if push.time >= self.duration:
+                raise ConfigError(
+                    f"{name}.time",
+                    f"{push.time:g} s is not before the end of the run ({self.duration:g} s)",
+                )
+        bodies = {p.body for p in self.pushes}
+        if len(bodies) > 1:
+            raise ConfigError("pushes", f"all pushes must act on one body, got {sorted(bodies)}")
 
     def model_file(self) -> Path:
         """Return the model file's absolute path: a shipped model name first, else a path."""
@@ -354,6 +415,11 @@ def _check_keys(data, schema, where: str, prefix: str = "") -> None:
         kind = known[key].type  # a real type: pydrake's yaml needs them (no string annotations)
         if prefix == "" and key in _SECTIONS:
             _check_keys(value, _SECTIONS[key], where, prefix=f"{name}.")
+        elif kind == list[PushConfig]:
+            if not isinstance(value, list):
+                raise ConfigError(name, f"must be a list of pushes, got {value!r} (in {where})")
+            for i, item in enumerate(value):
+                _check_keys(item, PushConfig, where, prefix=f"{name}[{i}].")
         elif kind is float and not _is_number(value):
             raise ConfigError(name, f"must be a number, got {value!r} (in {where})")
         elif kind is int and (isinstance(value, bool) or not isinstance(value, int)):

@@ -15,7 +15,7 @@ import numpy as np
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
 from biped_drake.report.metrics import SOLE_SIZE, check_log, runs, sole_corners, touchdowns
 
-__all__ = ["plot_com", "plot_forces", "plot_zmp", "write_figures"]
+__all__ = ["plot_com", "plot_forces", "plot_zmp", "push_intervals", "write_figures"]
 
 
 def _figure(*args, **kwargs):
@@ -82,6 +82,25 @@ def _inset_window(L) -> tuple[float, float]:
     return mid - half, mid + half
 
 
+def push_intervals(L) -> list[tuple[float, float, np.ndarray]]:
+    """Return [(t_start, t_end, force (3,) [N])] of the pushes in the log's external_force."""
+    F = L.get("external_force")
+    if F is None or not np.any(F):
+        return []
+    t = L["t"]
+    on = np.any(F[:, 3:] != 0.0, axis=1)
+    return [(float(t[a]), float(t[min(b, t.size - 1)]), F[a, 3:]) for a, b in runs(on)]
+
+
+def _mark_pushes(ax, L, label: bool = True) -> None:
+    """Shade the pushes of the log on a time axis, labelled with their force [N]."""
+    for k, (a, b, f) in enumerate(push_intervals(L)):
+        ax.axvspan(a, b, color="gold", alpha=0.5, lw=0, label="push" if label and k == 0 else None)
+        text = "(" + ", ".join(f"{c:.0f}" for c in f) + ") N"
+        ax.annotate(text, (a, 1.0), xycoords=("data", "axes fraction"), fontsize="x-small",
+                    va="bottom", ha="left", color="darkgoldenrod")  # fmt: skip
+
+
 def plot_com(log, path, *, inset: tuple[float, float] | None = None) -> Path:
     """Save Fig. 9: COM x, y [m] vs time [s] with the reference (a-b), magnified (c-d)."""
     L = check_log(log)
@@ -99,6 +118,7 @@ def plot_com(log, path, *, inset: tuple[float, float] | None = None) -> Path:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
         ax.axvspan(t0, t1, color="0.5", alpha=0.15, lw=0)
+        _mark_pushes(ax, L, label=False)
         zoom.set_title(f"({'cd'[k]}) magnified, {t0:.2f}-{t1:.2f} s", fontsize="medium", loc="left")
         zoom.grid(True, alpha=0.3)
         zoom.set_ylabel(f"COM {name} [m]")
@@ -126,6 +146,7 @@ def plot_forces(log, path) -> Path:
     for code, (color, _) in shade.items():
         for a, b in runs(s == code):
             ax.axvspan(t[a], t[min(b, t.size - 1)], color=color, alpha=0.12, lw=0)
+    _mark_pushes(ax, L)
     ax.plot(t, L["wrench_right"][:, 2], color="tab:red", lw=1.0, label="right foot f_z")
     ax.plot(t, L["wrench_left"][:, 2], color="tab:blue", lw=1.0, label="left foot f_z")
     ax.plot(

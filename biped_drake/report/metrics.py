@@ -394,25 +394,25 @@ def plain(v):
     return v
 
 
-def zmp(p_WS, W, height: float = 0.0, min_force: float = 1.0) -> np.ndarray:
+def zmp(p_WS, W, height=0.0, min_force: float = 1.0) -> np.ndarray:
     """Return the ZMP [m] (..., 3) on the plane z = height in W of foot wrenches (Fig. 8).
 
     p_WS (..., nf, 3) [m]: the sole centers; W (..., nf, 6): [f [N], n about the sole center
-    [N m]] per foot in W. The ZMP is the point p of the plane about which the total moment
-    of the contact wrenches has no horizontal component; NaN where the total normal force is
-    below min_force [N].
+    [N m]] per foot in W; height [m]: a number or one per leading index. The ZMP is the
+    point p of the plane about which the total moment of the contact wrenches has no
+    horizontal component; NaN where the total normal force is below min_force [N].
     """
     p = np.asarray(p_WS, dtype=float)
     W = np.asarray(W, dtype=float)
     f = W[..., :3].sum(axis=-2)
     n_O = (np.cross(p, W[..., :3]) + W[..., 3:]).sum(axis=-2)  # total moment about Wo
-    h = float(height)
+    h = np.broadcast_to(np.asarray(height, dtype=float), f.shape[:-1])
     loaded = f[..., 2] >= min_force
     fz = np.where(loaded, f[..., 2], 1.0)
     # n_p = n_O - p x f with p = (p_x, p_y, h): its x and y components vanish at the ZMP.
     out = np.stack(
         [(-n_O[..., 1] + h * f[..., 0]) / fz, (n_O[..., 0] + h * f[..., 1]) / fz,
-         np.full(fz.shape, h)], axis=-1,
+         h], axis=-1,
     )  # fmt: skip
     return np.where(loaded[..., None], out, np.nan)
 

@@ -99,6 +99,15 @@ def summary_table(metrics: dict, config=None, outcome: dict | None = None) -> st
         ("wall time [s]", _fmt(m.get("wall_time"), ".2f"), "-", "-"),
         ("real-time factor", _fmt(m.get("real_time_factor"), ".2f"), "-", "-"),
     ]
+    if config is not None and hasattr(config, "terrain"):
+        world = str(config.terrain)
+        if world != "flat":
+            world += " (controller blind: assumes z = 0)"
+        rows.insert(1, ("terrain", world, "-", "flat"))
+        pushes = getattr(config, "pushes", [])
+        if pushes:
+            J = sum(float(np.linalg.norm(p.force)) * p.duration for p in pushes)
+            rows.insert(2, ("pushes", f"{len(pushes)} ({J:.3g} N s in all)", "-", "-"))
     head = ("quantity", "this run", "command", "paper")
     widths = [max(len(r[i]) for r in [head, *rows]) for i in range(4)]
 

@@ -64,15 +64,18 @@ Joint position limits: ImpulsePlant ignores the model's joint limits, so by defa
 removed here too (`joint_limits=False`) and only the contact model differs; pass True to let
 SAP enforce them as constraints.
 
-Ports (the same names, sizes and order as ImpulsePlant's): input "joint_torque" (N) [N m] in
-`robot.joint_names` order (mapped to the plant's actuation input order); outputs "state" =
+Ports (the same names, sizes and order as ImpulsePlant's): inputs "joint_torque" (N) [N m] in
+`robot.joint_names` order (mapped to the plant's actuation input order) and "external_force"
+(6: [torque (3) [N m], force (3) [N]] in W about the origin of the ``external_body`` link,
+zero when unconnected; MultibodyPlant's applied spatial force input); outputs "state" =
 paper [x; v] (robot.from_drake of the plant's state), "foot_wrenches" (6 per foot,
 `robot.feet` order, [f [N], n [N m] about the sole center] in world: the contact forces SAP
 applied over the last step, summed over the foot's points), "contact_impulses" (3 per
 candidate point, world [N s]: force x h), "contact_active" (1.0 for a point in contact in the
 last step), then "query_object" (SceneGraph's, for visualizers) and "contact_results" (the
 plant's ContactResults). The plant's output ports are sampled (state and the last step's
-contact results), so no output depends on "joint_torque" directly.
+contact results), so no output depends on an input directly. A state whose speeds leave
+the physical range (`biped_drake.sim.divergence`) raises SimulationDiverged when read.
 
 The moment of a foot wrench is taken about the sole center of the *current* state, the
 contact points are those of the step's start configuration (SAP's); for a supporting foot the
@@ -95,11 +98,13 @@ from pydrake.geometry import (
     Sphere,
 )
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     ContactResults,
     CoulombFriction,
+    ExternallyAppliedSpatialForce,
     MultibodyPlantConfig,
 )
 from pydrake.systems.framework import (
@@ -114,6 +119,12 @@ from pydrake.systems.primitives import MatrixGain
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.terrain import EXTENT, Flat, Terrain
 from biped_drake.rotation import cross
+from biped_drake.sim.divergence import (
+    MAX_ANGULAR_SPEED,
+    MAX_LINEAR_SPEED,
+    SimulationDiverged,
+    first_excess,
+)
 
 __all__ = ["DrakePlant", "relaxation_time_for_restitution"]
 
@@ -223,6 +234,14 @@ class _PaperAdapter(LeafSystem):
     def _calc_state(self, context, output) -> None:
         s = self._mbp_state.Eval(context)
         x, v = self.robot.from_drake(s[: self._nq], s[self._nq :])
+        i = first_excess(v, MAX_LINEAR_SPEED, MAX_ANGULAR_SPEED)
+        if i >= 0 or not np.all(np.isfinite(x)):
+            what = f"speed {v[i]:.3g} of velocity {i}" if i >= 0 else "non-finite positions"
+            raise SimulationDiverged(
+                f"DrakePlant: the state diverged at t = {context.get_time():.9g} s ({what}); "
+                "likely cause: joint torques or external forces too large, or a time step too "
+                "coarse"
+            )
         output.SetFromVector(np.concatenate([x, v]))
 
     def _calc_info(self, context, value) -> None:
@@ -263,6 +282,199 @@ class _PaperAdapter(LeafSystem):
         value.set_value(info)
 
 
+def _restitution(restitution) -> float:
+    """Return the restitution coefficient as a float in [0, 1], or raise naming it."""
+    if isinstance(restitution, bool) or not isinstance(
+        restitution, (int, float, np.integer, np.floating)
+    ):
+        raise TypeError(f"restitution must be a real number, got {type(restitution).__name__}")
+    e = float(restitution)
+    if not (0.0 <= e <= 1.0):
+        raise ValueError(f"restitution must be in [0, 1], got {e}")
+    return e
+
+
+def _reference_mass(robot, path: Path) -> float:
+    """Return the load [kg] of one sole corner: the mass over the lowest points at neutral."""
+    p0 = robot.contact_points_W(robot.kinematics(robot.neutral_configuration()))
+    if p0.shape[0] == 0:
+        raise ValueError(f"robot {path.name} has no contact points (no collision geometry)")
+    z0 = p0[:, 2] - np.asarray(robot.contact_radius)
+    return robot.total_mass / int(np.count_nonzero(z0 <= z0.min() + 1e-6))
+
+
+def _add_plant(builder, path: Path, h: float, beta: float, g, joint_limits: bool):
+    """Return (mbp, scene_graph): the discrete SAP MultibodyPlant of the model file at step h."""
+    config = MultibodyPlantConfig(
+        time_step=h,
+        discrete_contact_approximation="sap",
+        contact_model="point",
+        use_sampled_output_ports=True,
+        sap_near_rigid_threshold=beta,
+    )
+    mbp, scene_graph = AddMultibodyPlant(config, builder)
+    mbp.set_name("multibody_plant")
+    parser = Parser(mbp)
+    parser.SetStrictParsing()
+    parser.AddModels(str(path))
+    mbp.mutable_gravity_field().set_gravity_vector(g)
+    if not joint_limits:
+        for ji in mbp.GetJointIndices():
+            joint = mbp.get_joint(ji)
+            n = joint.num_positions()
+            if joint.type_name() == "revolute":
+                joint.set_position_limits(np.full(n, -np.inf), np.full(n, np.inf))
+    return mbp, scene_graph
+
+
+def _materials(mu: float, k: float, tau: float) -> tuple:
+    """Return the (sphere, ground) ProximityProperties: each 2k (k in series), friction mu."""
+    friction = CoulombFriction(mu, mu)
+    out = []
+    for relaxation in (tau, 0.0):  # Drake sums the relaxation times: the ground adds none
+        props = ProximityProperties()
+        AddContactMaterial(properties=props, point_stiffness=2.0 * k, friction=friction)
+        props.AddProperty("material", "relaxation_time", relaxation)
+        out.append(props)
+    return tuple(out)
+
+
+def _sphere_candidates(shape, R_LG, p_LG, R_L0, r):
+    """Return [(vertex, center, radius)] of the contact spheres of one collision shape [m]."""
+    if isinstance(shape, Sphere):
+        return [(p_LG, p_LG, shape.radius())]
+    if not isinstance(shape, Box):
+        return []  # RobotModel ignores other shapes for contact, so do we
+    half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
+    axis = int(np.argmax(np.abs((R_L0 @ R_LG)[2])))  # vertical at neutral
+    out = []
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            for sz in (-1, 1):
+                s = np.array([sx, sy, sz], dtype=float)
+                vertex = p_LG + R_LG @ (s * half)
+                out.append((vertex, vertex - r * s[axis] * R_LG[:, axis], r))
+    return out
+
+
+def _register_spheres(mbp, scene_graph, robot, r: float, props):
+    """Register a sphere at each RobotModel contact point; return ({id: point}, sphere ids)."""
+    inspector = scene_graph.model_inspector()
+    R_WL0 = robot.kinematics(robot.neutral_configuration()).R_WL
+    point_L = np.asarray(robot.contact_p_L)
+    point_link = np.asarray(robot.contact_links)
+    matched = np.full(len(point_link), False)
+    name_of_file = Path(robot.model_file).name
+    to_add = []  # (body, j, center_L, radius)
+    for name in robot.link_names:
+        body = mbp.GetBodyByName(name)
+        link = robot.link_index(name)
+        # N.B. the ids are read before any geometry is registered: pydrake's list aliases
+        # the plant's vector, which a registration may reallocate.
+        for gid in list(mbp.GetCollisionGeometriesForBody(body)):
+            X_LG = inspector.GetPoseInFrame(gid)
+            cands = _sphere_candidates(
+                inspector.GetShape(gid), X_LG.rotation().matrix(),
+                np.asarray(X_LG.translation()), R_WL0[link], r,
+            )  # fmt: skip
+            for vertex, center, radius in cands:
+                d = np.linalg.norm(point_L - vertex, axis=1)
+                d[point_link != link] = np.inf
+                j = int(np.argmin(d))
+                if d[j] > _MATCH_TOL or matched[j]:
+                    raise ValueError(
+                        f"{name_of_file}: collision geometry of {name!r} does not match the "
+                        "RobotModel's contact points"
+                    )
+                matched[j] = True
+                to_add.append((body, j, center, radius))
+    if not matched.all():
+        raise ValueError(f"{name_of_file}: contact points {np.flatnonzero(~matched)} not found")
+    point_of_geometry, spheres = {}, []
+    for body, j, center, radius in to_add:
+        sid = mbp.RegisterCollisionGeometry(
+            body, RigidTransform(center), Sphere(radius), f"{body.name()}_contact_{j}", props
+        )
+        point_of_geometry[sid.get_value()] = j
+        spheres.append(sid)
+    return point_of_geometry, spheres
+
+
+def _filter_collisions(mbp, scene_graph, robot, point_of_geometry, spheres, ground) -> None:
+    """Exclude the model's own collision geometry from every pair, and robot-robot pairs."""
+    own = set(point_of_geometry)
+    parsed = [
+        gid
+        for name in robot.link_names
+        for gid in list(mbp.GetCollisionGeometriesForBody(mbp.GetBodyByName(name)))
+        if gid.get_value() not in own
+    ]
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration()
+        .ExcludeWithin(GeometrySet(parsed + spheres))
+        .ExcludeBetween(GeometrySet(parsed), GeometrySet(ground))
+    )
+
+
+def _export_inputs(builder, mbp, robot, path: Path, body_name: str) -> None:
+    """Export "joint_torque" (paper joint order -> actuation input order) and
+    "external_force" (a spatial force on body_name -> the plant's applied spatial forces)."""
+    N = robot.num_joints
+    nu = mbp.num_actuated_dofs()
+    B = np.zeros((nu, N))
+    missing = []
+    for col, jname in enumerate(robot.joint_names):
+        joint = mbp.GetJointByName(jname)
+        acts = [
+            mbp.get_joint_actuator(a)
+            for a in mbp.GetJointActuatorIndices()
+            if mbp.get_joint_actuator(a).joint().index() == joint.index()
+        ]
+        if not acts:
+            missing.append(jname)
+            continue
+        B[acts[0].input_start(), col] = 1.0
+    if missing or nu != N:
+        raise ValueError(
+            f"{path.name}: every revolute joint needs one actuator (a transmission); "
+            f"joints without: {missing}, actuators: {nu}, joints: {N}"
+        )
+    if np.array_equal(B, np.eye(N)):
+        builder.ExportInput(mbp.get_actuation_input_port(), "joint_torque")
+    else:
+        gain = builder.AddSystem(MatrixGain(B))
+        gain.set_name("joint_torque_to_actuation")
+        builder.Connect(gain.get_output_port(), mbp.get_actuation_input_port())
+        builder.ExportInput(gain.get_input_port(), "joint_torque")
+    push = builder.AddSystem(_ExternalForce(mbp.GetBodyByName(body_name).index()))
+    push.set_name("external_force_to_spatial_forces")
+    builder.Connect(push.get_output_port(), mbp.get_applied_spatial_force_input_port())
+    builder.ExportInput(push.get_input_port(), "external_force")
+
+
+class _ExternalForce(LeafSystem):
+    """Input "external_force" [torque (3), force (3)] in W about a body's origin (zero when
+    unconnected) -> the MultibodyPlant's list of ExternallyAppliedSpatialForce."""
+
+    def __init__(self, body_index):
+        super().__init__()
+        self._body_index = body_index
+        self._input = self.DeclareVectorInputPort("external_force", 6)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc,
+        )
+
+    def _calc(self, context, output) -> None:
+        F = self._input.Eval(context) if self._input.HasValue(context) else np.zeros(6)
+        force = ExternallyAppliedSpatialForce()
+        force.body_index = self._body_index
+        force.p_BoBq_B = np.zeros(3)
+        force.F_Bq_W = SpatialForce(tau=F[:3], f=F[3:])
+        output.set_value([force])
+
+
 class DrakePlant(Diagram):
     """The robot on a discrete MultibodyPlant (SAP, point contact) with ImpulsePlant's ports.
 
@@ -274,7 +486,8 @@ class DrakePlant(Diagram):
     `terrain.EXTENT`) are the ground's collision geometry. point_stiffness k [N/m] > 0 and
     relaxation_time tau_d [s] >= 0 (None: from restitution) of each contact point;
     sphere_radius [m] > 0; joint_limits: enforce the model's joint position limits (default
-    False, as ImpulsePlant); near_rigid_threshold: SAP's beta >= 0.
+    False, as ImpulsePlant); near_rigid_threshold: SAP's beta >= 0; external_body: the link
+    the "external_force" input acts on (default the base).
     """
 
     def __init__(
@@ -292,17 +505,12 @@ class DrakePlant(Diagram):
         joint_limits: bool = False,
         near_rigid_threshold: float = 1.0,
         terrain_extent=EXTENT,
+        external_body: str | None = None,
     ):
         super().__init__()
         h = _positive("time_step", time_step, "s")
         mu = _positive("friction", friction, "-", allow_zero=True)
-        if isinstance(restitution, bool) or not isinstance(
-            restitution, (int, float, np.integer, np.floating)
-        ):
-            raise TypeError(f"restitution must be a real number, got {type(restitution).__name__}")
-        e = float(restitution)
-        if not (0.0 <= e <= 1.0):
-            raise ValueError(f"restitution must be in [0, 1], got {e}")
+        e = _restitution(restitution)
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
@@ -321,13 +529,9 @@ class DrakePlant(Diagram):
         if not isinstance(joint_limits, bool):
             raise TypeError(f"joint_limits must be True or False, got {joint_limits!r}")
         path = _model_file(robot)
-        # Load of one sole corner: the robot's mass over its lowest points at the neutral pose.
-        p0 = robot.contact_points_W(robot.kinematics(robot.neutral_configuration()))
-        if p0.shape[0] == 0:
-            raise ValueError(f"robot {path.name} has no contact points (no collision geometry)")
-        z0 = p0[:, 2] - np.asarray(robot.contact_radius)
-        n_low = int(np.count_nonzero(z0 <= z0.min() + 1e-6))
-        self.reference_mass = robot.total_mass / n_low  # [kg] m_ref of the relaxation time
+        body_name = robot.link_names[0] if external_body is None else external_body
+        robot.link_index(body_name)  # ValueError naming the links if there is no such body
+        self.reference_mass = _reference_mass(robot, path)  # [kg] m_ref of the relaxation time
         if relaxation_time is None:
             tau = relaxation_time_for_restitution(e, k, self.reference_mass)
         else:
@@ -344,147 +548,26 @@ class DrakePlant(Diagram):
         self.sphere_radius = r
         self.joint_limits = joint_limits
         self.model_file = path
+        self.external_body = body_name
 
         builder = DiagramBuilder()
-        config = MultibodyPlantConfig(
-            time_step=h,
-            discrete_contact_approximation="sap",
-            contact_model="point",
-            use_sampled_output_ports=True,
-            sap_near_rigid_threshold=beta,
-        )
-        mbp, scene_graph = AddMultibodyPlant(config, builder)
-        mbp.set_name("multibody_plant")
-        parser = Parser(mbp)
-        parser.SetStrictParsing()
-        parser.AddModels(str(path))
-        mbp.mutable_gravity_field().set_gravity_vector(g)
-        if not joint_limits:
-            for ji in mbp.GetJointIndices():
-                joint = mbp.get_joint(ji)
-                n = joint.num_positions()
-                if joint.type_name() == "revolute":
-                    joint.set_position_limits(np.full(n, -np.inf), np.full(n, np.inf))
-
-        # Contact spheres at the RobotModel's candidate points; the model's collision
-        # geometry is kept (display, inspection) but filtered out of every pair.
-        inspector = scene_graph.model_inspector()
-        R_WL0 = robot.kinematics(robot.neutral_configuration()).R_WL
-        friction_mu = CoulombFriction(mu, mu)
-        sphere_props = ProximityProperties()
-        AddContactMaterial(properties=sphere_props, point_stiffness=2.0 * k, friction=friction_mu)
-        sphere_props.AddProperty("material", "relaxation_time", tau)
-        mc = len(robot.contact_links)
-        point_L = np.asarray(robot.contact_p_L)
-        point_link = np.asarray(robot.contact_links)
-        matched = np.full(mc, False)
-        spheres_to_add = []  # (body, j, center_L, radius)
-        for name in robot.link_names:
-            body = mbp.GetBodyByName(name)
-            link = robot.link_index(name)
-            R_L0 = R_WL0[link]
-            # N.B. the ids are read before any geometry is registered: pydrake's list aliases
-            # the plant's vector, which a registration may reallocate.
-            for gid in list(mbp.GetCollisionGeometriesForBody(body)):
-                shape = inspector.GetShape(gid)
-                X_LG = inspector.GetPoseInFrame(gid)
-                R_LG = X_LG.rotation().matrix()
-                p_LG = np.asarray(X_LG.translation())
-                if isinstance(shape, Box):
-                    half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
-                    axis = int(np.argmax(np.abs((R_L0 @ R_LG)[2])))  # vertical at neutral
-                    cands = []
-                    for sx in (-1, 1):
-                        for sy in (-1, 1):
-                            for sz in (-1, 1):
-                                s = np.array([sx, sy, sz], dtype=float)
-                                vertex = p_LG + R_LG @ (s * half)
-                                center = vertex - r * s[axis] * R_LG[:, axis]
-                                cands.append((vertex, center, r))
-                elif isinstance(shape, Sphere):
-                    cands = [(p_LG, p_LG, shape.radius())]
-                else:
-                    cands = []  # RobotModel ignores other shapes for contact, so do we
-                for vertex, center, radius in cands:
-                    d = np.linalg.norm(point_L - vertex, axis=1)
-                    d[point_link != link] = np.inf
-                    j = int(np.argmin(d))
-                    if d[j] > _MATCH_TOL or matched[j]:
-                        raise ValueError(
-                            f"{path.name}: collision geometry of {name!r} does not match the "
-                            "RobotModel's contact points"
-                        )
-                    matched[j] = True
-                    spheres_to_add.append((body, j, center, radius))
-        if not matched.all():
-            raise ValueError(f"{path.name}: contact points {np.flatnonzero(~matched)} not found")
-        point_of_geometry, spheres = {}, []
-        for body, j, center, radius in spheres_to_add:
-            sid = mbp.RegisterCollisionGeometry(
-                body, RigidTransform(center), Sphere(radius), f"{body.name()}_contact_{j}",
-                sphere_props,
+        mbp, scene_graph = _add_plant(builder, path, h, beta, g, joint_limits)
+        materials = _materials(mu, k, tau)
+        point_of_geometry, spheres = _register_spheres(mbp, scene_graph, robot, r, materials[0])
+        ground = [
+            mbp.RegisterCollisionGeometry(
+                mbp.world_body(),
+                RigidTransform(RotationMatrix(R_WG), p_WG),
+                Box(*size),
+                "ground" if len(ground_boxes) == 1 else f"ground_{i}",
+                materials[1],
             )  # fmt: skip
-            point_of_geometry[sid.get_value()] = j
-            spheres.append(sid)
-
-        ground_props = ProximityProperties()
-        AddContactMaterial(properties=ground_props, point_stiffness=2.0 * k, friction=friction_mu)
-        ground_props.AddProperty("material", "relaxation_time", 0.0)
-        # Boxes, not a HalfSpace: Drake warns, per context, that rigid half-spaces do not
-        # support deformable contact. Their union is the ground (module docstring).
-        ground = []
-        for i, ((R_WG, p_WG), size) in enumerate(ground_boxes):
-            X_WG = RigidTransform(RotationMatrix(R_WG), p_WG)
-            name = "ground" if len(ground_boxes) == 1 else f"ground_{i}"
-            ground.append(
-                mbp.RegisterCollisionGeometry(
-                    mbp.world_body(), X_WG, Box(*size), name, ground_props
-                )
-            )
+            for i, ((R_WG, p_WG), size) in enumerate(ground_boxes)
+        ]  # boxes, not a HalfSpace (module docstring): their union is the ground
         mbp.Finalize()
-        own = set(point_of_geometry)
-        parsed = [
-            gid
-            for name in robot.link_names
-            for gid in list(mbp.GetCollisionGeometriesForBody(mbp.GetBodyByName(name)))
-            if gid.get_value() not in own
-        ]
-        scene_graph.collision_filter_manager().Apply(
-            CollisionFilterDeclaration()
-            .ExcludeWithin(GeometrySet(parsed + spheres))
-            .ExcludeBetween(GeometrySet(parsed), GeometrySet(ground))
-        )
+        _filter_collisions(mbp, scene_graph, robot, point_of_geometry, spheres, ground)
         self._check_same_model(mbp, robot, path)
-
-        # joint_torque (paper joint order) -> actuation input (actuator input order).
-        N = robot.num_joints
-        nu = mbp.num_actuated_dofs()
-        B = np.zeros((nu, N))
-        missing = []
-        for col, jname in enumerate(robot.joint_names):
-            joint = mbp.GetJointByName(jname)
-            acts = [
-                mbp.get_joint_actuator(a)
-                for a in mbp.GetJointActuatorIndices()
-                if mbp.get_joint_actuator(a).joint().index() == joint.index()
-            ]
-            if not acts:
-                missing.append(jname)
-                continue
-            B[acts[0].input_start(), col] = 1.0
-        if missing or nu != N:
-            raise ValueError(
-                f"{path.name}: every revolute joint needs one actuator (a transmission); "
-                f"joints without: {missing}, actuators: {nu}, joints: {N}"
-            )
-        if np.array_equal(B, np.eye(N)):
-            builder.ExportInput(mbp.get_actuation_input_port(), "joint_torque")
-        else:
-            gain = builder.AddSystem(MatrixGain(B))
-            gain.set_name("joint_torque_to_actuation")
-            builder.Connect(gain.get_output_port(), mbp.get_actuation_input_port())
-            builder.ExportInput(gain.get_input_port(), "joint_torque")
-
+        _export_inputs(builder, mbp, robot, path, body_name)
         adapter = builder.AddSystem(
             _PaperAdapter(robot, h, mbp.num_positions(), mbp.num_velocities(), point_of_geometry)
         )
@@ -504,7 +587,14 @@ class DrakePlant(Diagram):
         self.contact_geometries = spheres
         self.ground_geometries = ground  # GeometryIds of the terrain's boxes
         self._adapter = adapter
-        self._mc = mc
+        self._mc = len(robot.contact_links)
+
+    def get_input_port(self, port_index=None):
+        """Return input port port_index; without one, "joint_torque" (DESIGN "Public API":
+        ``plant.get_input_port()`` is the torque input, "external_force" is the other)."""
+        if port_index is None:
+            return self.GetInputPort("joint_torque")
+        return Diagram.get_input_port(self, port_index)
 
     @staticmethod
     def _check_same_model(mbp, robot, path) -> None:

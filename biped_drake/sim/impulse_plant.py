@@ -19,8 +19,11 @@ beta = 0.1, slop = 0.1 mm by default): a loaded point's separation speed is boun
 by beta * (depth - slop) / h, so an impact's penetration decays geometrically to the slop
 and never builds up.
 
-Ports (DESIGN "Public API"): input "joint_torque" (N) [N m] (unconnected = zero torque, as
-for MultibodyPlant's actuation input); outputs "state" = [x; v] (18 + 2N), "foot_wrenches"
+Ports (DESIGN "Public API"): inputs "joint_torque" (N) [N m] (unconnected = zero torque, as
+for MultibodyPlant's actuation input) and "external_force" (6: [torque (3) [N m], force (3)
+[N]] in W about the origin of the ``external_body`` link, the base by default; unconnected =
+zero; it adds h J^T [n; f] to the uncontrollable impulse of Eq 66); outputs "state" = [x; v]
+(18 + 2N), "foot_wrenches"
 (6 per foot, `robot.feet` order: [f (3) [N], n (3) [N m] about the sole center], world,
 impulse / h), "contact_impulses" (3 per candidate point, world [N s], zero when inactive),
 "contact_active" (per candidate point, 1.0 or 0.0). All outputs are functions of discrete
@@ -53,6 +56,7 @@ from pydrake.systems.framework import BasicVector, DiscreteStateIndex, LeafSyste
 from biped_drake import contact
 from biped_drake._jit import kernel
 from biped_drake.model.dynamics import GRAVITY
+from biped_drake.model.legs import sole_jacobian_into
 from biped_drake.model.terrain import Flat, Terrain
 from biped_drake.sim.divergence import (
     MAX_ANGULAR_SPEED,
@@ -171,6 +175,7 @@ class ImpulsePlant(LeafSystem):
     max_linear_speed [m/s], max_angular_speed [rad/s]: a step whose base or joint speeds
     exceed them (or are not finite) raises SimulationDiverged naming the time, the speed
     and the likely cause (torques too large, time step too coarse); never garbage states.
+    external_body: the link the "external_force" input acts on (default the base).
     """
 
     def __init__(
@@ -191,6 +196,7 @@ class ImpulsePlant(LeafSystem):
         interior_point: bool = False,
         max_linear_speed: float = MAX_LINEAR_SPEED,
         max_angular_speed: float = MAX_ANGULAR_SPEED,
+        external_body: str | None = None,
     ):
         super().__init__()
         if not hasattr(robot, "dynamics_terms") or not hasattr(robot, "contact_links"):
@@ -208,6 +214,14 @@ class ImpulsePlant(LeafSystem):
         slop = float(slop)
         if not (math.isfinite(slop) and slop >= 0.0):
             raise ValueError(f"slop must be finite and >= 0 [m], got {slop}")
+        for name, bound in (
+            ("max_linear_speed", max_linear_speed),
+            ("max_angular_speed", max_angular_speed),
+        ):
+            if not (math.isfinite(float(bound)) and float(bound) > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {bound!r}")
+        body = robot.link_names[0] if external_body is None else external_body
+        self._external_link = robot.link_index(body)  # ValueError naming the links
         # ImpulseSolver validates friction (>= 0) and restitution ([0, 1]) with ValueError.
         self._solver = contact.ImpulseSolver(
             friction,
@@ -226,25 +240,34 @@ class ImpulsePlant(LeafSystem):
         self.gravity = g
         self.stabilization = beta
         self.slop = slop
+        self.max_linear_speed = float(max_linear_speed)
+        self.max_angular_speed = float(max_angular_speed)
+        self.external_body = body
+        self._resolve(robot)
+        self._declare(robot)
 
+    def _resolve(self, robot) -> None:
+        """Resolve the index arrays and work arrays of the step (once, not per step)."""
         N = robot.num_joints
         nv = robot.num_velocities
         self._N, self._nv, self._nx = N, nv, 12 + N
         self._damping = np.asarray(robot.damping, dtype=float).copy()
+        self._effort = np.asarray(robot.joint_effort, dtype=float).copy()
         self._links = np.asarray(robot.contact_links, dtype=int).copy()
         self._radius = np.asarray(robot.contact_radius, dtype=float).copy()
         self._p_L = np.asarray(robot.contact_p_L, dtype=float).reshape(-1, 3, 1).copy()
         mc = self._links.shape[0]
         self._mc = mc
         # Flat-ground fast path of contact.contact_geometry (same results, fewer calls).
-        self._flat = type(terrain) is Flat
-        self._height = float(terrain.height0) if self._flat else 0.0
+        self._flat = type(self.terrain) is Flat
+        self._height = float(self.terrain.height0) if self._flat else 0.0
         self._p_L3 = self._p_L[:, :, 0].copy()  # (mc, 3) for the flat-ground kernel
         self._up = np.tile([0.0, 0.0, 1.0], (mc, 1))
         # work arrays of the flat-ground kernel (overwritten each step, then copied out)
         self._p_WC = np.empty((mc, 3))
         self._phi = np.empty(mc)
         self._active = np.empty(mc, dtype=np.int64)
+        self._J_ext = np.empty((6, nv))  # the external force's body Jacobian
         feet = list(robot.feet)
         self.feet = feet
         nf = len(feet)
@@ -256,18 +279,9 @@ class ImpulsePlant(LeafSystem):
         self._foot_links = np.array([foot.link for foot in feet], dtype=int)
         self._foot_center_L = np.array([foot.center_L for foot in feet], dtype=float).reshape(nf, 3)
         self._center_weights = self._sole_center_weights()
-        self._slop = slop
-        self._beta_h = beta / h
+        self._slop = self.slop
+        self._beta_h = self.stabilization / self.time_step
         self._zero_tau = np.zeros(N)
-        self._effort = np.asarray(robot.joint_effort, dtype=float).copy()
-        self.max_linear_speed = float(max_linear_speed)
-        self.max_angular_speed = float(max_angular_speed)
-        for name, bound in (
-            ("max_linear_speed", max_linear_speed),
-            ("max_angular_speed", max_angular_speed),
-        ):
-            if not (math.isfinite(float(bound)) and float(bound) > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {bound!r}")
         # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
         # active flags (mc), candidate contact points (3 mc) [m] and sole centers (3 nf) [m]
         # in W (the centers only when they are not an affine combination of the points,
@@ -278,10 +292,16 @@ class ImpulsePlant(LeafSystem):
         self._sl_points = slice(4 * mc, 7 * mc)
         self._sl_centers = slice(7 * mc, 7 * mc + 3 * nf)
 
+    def _declare(self, robot) -> None:
+        """Declare the state, the ports and the periodic step (DESIGN "Public API")."""
+        mc, nf = self._mc, self._nf
         x0 = robot.neutral_configuration()
-        self._state_index = self.DeclareDiscreteState(np.concatenate([x0, np.zeros(nv)]))
+        self._state_index = self.DeclareDiscreteState(
+            np.concatenate([x0, np.zeros(robot.num_velocities)])
+        )
         self._info_index = self.DeclareDiscreteState(self._info_size)
-        self._torque_port = self.DeclareVectorInputPort("joint_torque", N)
+        self._torque_port = self.DeclareVectorInputPort("joint_torque", robot.num_joints)
+        self._external_port = self.DeclareVectorInputPort("external_force", 6)
         self.DeclareStateOutputPort("state", self._state_index)
         info = {self.discrete_state_ticket(DiscreteStateIndex(int(self._info_index)))}
         self.DeclareVectorOutputPort(
@@ -291,7 +311,7 @@ class ImpulsePlant(LeafSystem):
             "contact_impulses", BasicVector(3 * mc), self._calc_impulses, info
         )
         self.DeclareVectorOutputPort("contact_active", BasicVector(mc), self._calc_active, info)
-        self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._step)
+        self.DeclarePeriodicDiscreteUpdateEvent(self.time_step, 0.0, self._step)
 
     def _sole_center_weights(self) -> np.ndarray | None:
         """Return C (nf, mc) with sole centers = C @ candidate points, or None.
@@ -313,6 +333,13 @@ class ImpulsePlant(LeafSystem):
                 return None
             C[k, on] = a
         return C
+
+    def get_input_port(self, port_index=None):
+        """Return input port port_index; without one, "joint_torque" (DESIGN "Public API":
+        ``plant.get_input_port()`` is the torque input, "external_force" is the other)."""
+        if port_index is None:
+            return self.GetInputPort("joint_torque")
+        return LeafSystem.get_input_port(self, port_index)
 
     # ------------------------------------------------------------------ public helpers
     @property
@@ -361,6 +388,27 @@ class ImpulsePlant(LeafSystem):
         )
 
     # ------------------------------------------------------------------ the step
+    def _inputs(self, context) -> tuple[np.ndarray, np.ndarray | None]:
+        """Return (joint torques (N,) [N m], external wrench (6,) or None), checked finite."""
+        tau, F = self._zero_tau, None
+        if self._N and self._torque_port.HasValue(context):
+            tau = self._torque_port.Eval(context)
+            if not math.isfinite(float(tau.sum())) and not np.isfinite(tau).all():
+                names = [self.robot.joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
+                raise ValueError(
+                    f"ImpulsePlant: non-finite joint_torque at t = {context.get_time():.9g} s "
+                    f"(joints {names})"
+                )
+        if self._external_port.HasValue(context):
+            F = self._external_port.Eval(context)
+            if not np.isfinite(F).all():
+                raise ValueError(
+                    f"ImpulsePlant: non-finite external_force at t = {context.get_time():.9g} s"
+                )
+            if not F.any():
+                F = None
+        return tau, F
+
     def _step(self, context, discrete_state) -> None:
         """One explicit Euler step with the contact impulse (Eqs 45-49, 65-71)."""
         h = self.time_step
@@ -374,25 +422,41 @@ class ImpulsePlant(LeafSystem):
             )
         x = s[:nx]
         v = s[nx:]
-        port = self._torque_port
-        if self._N and port.HasValue(context):
-            tau = port.Eval(context)
-            if not math.isfinite(float(tau.sum())) and not np.isfinite(tau).all():
-                bad = np.nonzero(~np.isfinite(tau))[0].tolist()
-                names = [self.robot.joint_names[i] for i in bad]
-                raise ValueError(
-                    f"ImpulsePlant: non-finite joint_torque at t = {context.get_time():.9g} s "
-                    f"(joints {names})"
-                )
-        else:
-            tau = self._zero_tau
-        robot = self.robot
+        tau, F = self._inputs(context)
         # memoized: a controller reading the same state computed them
-        kin, H, b = robot.dynamics_terms(x, v, self.gravity)
+        kin, H, b = self.robot.dynamics_terms(x, v, self.gravity)
         dfb = -h * b  # Eq 66: h (u - b) with u = [0; tau - D omega] (Eq 62: viscous damping)
         dfb[6:] += h * (tau - self._damping * v[6:])
-
+        if F is not None:  # an external wrench [n; f] about the body origin: u += J^T [n; f]
+            link = self._external_link
+            sole_jacobian_into(kin.S, kin.mask[link], kin.p_WL[link], self._J_ext)
+            dfb += h * (self._J_ext.T @ F)
         info = discrete_state.get_mutable_vector(self._info_index).get_mutable_value()
+        try:
+            v_next = self._velocity_step(kin, H, v, dfb, info)
+        except (RuntimeError, ValueError, np.linalg.LinAlgError) as err:
+            # H (or the links' Delassus operator) not positive definite, or a solver failure:
+            # at speeds or torques out of range the state has diverged, else the solve failed
+            t = context.get_time()
+            fast = first_excess(v, self.max_linear_speed, self.max_angular_speed) >= 0
+            if fast or torque_excess(tau, self._effort) is not None:
+                raise SimulationDiverged(
+                    f"ImpulsePlant: the state diverged at t = {t:.9g} s ({err}); likely cause: "
+                    f"{likely_cause(h, tau, self._effort, self.robot.joint_names)}"
+                ) from err
+            raise RuntimeError(
+                f"ImpulsePlant: contact solve failed at t = {t:.9g} s: {err}"
+            ) from err
+        i = first_excess(v_next, self.max_linear_speed, self.max_angular_speed)
+        if i >= 0:
+            self._diverged(context.get_time() + h, v_next, i, tau)
+        out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        _euler_positions(x, v, h, out)  # Eqs 45-47, 49 (Rodrigues, orthonormalized A_B)
+        out[nx:] = v_next
+
+    def _velocity_step(self, kin, H, v, dfb, info) -> np.ndarray:
+        """Return v(t+h): the impulse problem's v_+ (Eqs 66-71) or, without contact, Eq 48;
+        write the step's contact results into info."""
         info[:] = 0.0
         idx = ()
         if self._mc:
@@ -409,39 +473,18 @@ class ImpulsePlant(LeafSystem):
                 _link_points(kin.R_WL, kin.p_WL, self._links, self._p_L3, centers)
                 phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
                 idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
-        try:
-            if len(idx):
-                f_W, v_next = self._contact(kin, H, v, dfb, idx, phi, n_W, p_WC)
-                info[self._sl_impulse].reshape(-1, 3)[idx] = f_W
-                info[self._sl_active][idx] = 1.0
-                info[self._sl_points] = p_WC.ravel()
-                if self._center_weights is None and self._nf:
-                    R = kin.R_WL[self._foot_links]
-                    info[self._sl_centers] = (
-                        kin.p_WL[self._foot_links] + (R @ self._foot_center_L[:, :, None])[:, :, 0]
-                    ).ravel()
-            else:
-                v_next = v + np.linalg.solve(H, dfb)  # Eq 48 without contact
-        except (RuntimeError, ValueError, np.linalg.LinAlgError) as err:
-            # H (or the links' Delassus operator) not positive definite, or a solver failure:
-            # at speeds or torques out of range the state has diverged, else the solve failed
-            t = context.get_time()
-            fast = first_excess(v, self.max_linear_speed, self.max_angular_speed) >= 0
-            if fast or torque_excess(tau, self._effort) is not None:
-                raise SimulationDiverged(
-                    f"ImpulsePlant: the state diverged at t = {t:.9g} s ({err}); likely cause: "
-                    f"{likely_cause(h, tau, self._effort, self.robot.joint_names)}"
-                ) from err
-            raise RuntimeError(
-                f"ImpulsePlant: contact solve failed at t = {t:.9g} s: {err}"
-            ) from err
-
-        i = first_excess(v_next, self.max_linear_speed, self.max_angular_speed)
-        if i >= 0:
-            self._diverged(context.get_time() + h, v_next, i, tau)
-        out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
-        _euler_positions(x, v, h, out)  # Eqs 45-47, 49 (Rodrigues, orthonormalized A_B)
-        out[nx:] = v_next
+        if not len(idx):
+            return v + np.linalg.solve(H, dfb)  # Eq 48 without contact
+        f_W, v_next = self._contact(kin, H, v, dfb, idx, phi, n_W, p_WC)
+        info[self._sl_impulse].reshape(-1, 3)[idx] = f_W
+        info[self._sl_active][idx] = 1.0
+        info[self._sl_points] = p_WC.ravel()
+        if self._center_weights is None and self._nf:
+            R = kin.R_WL[self._foot_links]
+            info[self._sl_centers] = (
+                kin.p_WL[self._foot_links] + (R @ self._foot_center_L[:, :, None])[:, :, 0]
+            ).ravel()
+        return v_next
 
     def _diverged(self, t: float, v, i: int, tau) -> None:
         """Raise SimulationDiverged for the speed v[i] beyond its bound at time t [s]."""

@@ -71,6 +71,8 @@ _LEFT_RGBA = Rgba(0.2, 0.35, 0.85, 0.9)
 _COM_RGBA = Rgba(0.95, 0.55, 0.05, 1.0)
 _COM_REF_RGBA = Rgba(0.1, 0.75, 0.3, 0.6)
 _ZMP_RGBA = Rgba(0.05, 0.6, 0.1, 1.0)
+_PUSH_RGBA = Rgba(0.95, 0.8, 0.1, 0.95)
+PUSH_SCALE = 0.005  # [m/N] of the push arrow (100 N -> 0.5 m)
 
 
 def make_meshcat(port: int | None = None, quiet: bool = False) -> Meshcat:
@@ -149,12 +151,14 @@ class WalkMarkers(LeafSystem):
 
     Inputs (declared only when enabled): "state" [x; v]; "foot_wrenches" (6 per foot, feet in
     robot.feet order, [f [N], n about the sole center [N m]] in W); "com" and "com_ref"
-    (first 3 entries: p_WCm [m]); "plan" (biped_drake.systems PLAN_* layout).
+    (first 3 entries: p_WCm [m]); "plan" (biped_drake.control.plan PLAN_* layout);
+    "external_force" ([torque, force] in W on the link external_link, e.g. a push).
     Markers (Meshcat paths under /drake/biped): com (sphere), com_ground (its projection on
     the ground plane), com_ref, zmp (disk on z = ground_height, hidden when the feet carry
     less than 1 N), force/<foot> (arrow from the sole center along f, force_scale [m/N],
     hidden below 1 N), plan/land_right|left (footprint at the planned landing point of the
-    swing foot), plan/stance (footprint at the stance foot).
+    swing foot), plan/stance (footprint at the stance foot), push (arrow ending at the pushed
+    link's origin along the external force, PUSH_SCALE [m/N], hidden when there is none).
     """
 
     def __init__(
@@ -167,6 +171,8 @@ class WalkMarkers(LeafSystem):
         com: bool = False,
         com_ref: bool = False,
         plan: bool = False,
+        external_force: bool = False,
+        external_link: int = 0,
         force_scale: float | None = None,
         ground_height: float = 0.0,
         sides=None,
@@ -192,6 +198,8 @@ class WalkMarkers(LeafSystem):
         self._com = self.DeclareVectorInputPort("com", 3) if com else None
         self._com_ref = self.DeclareVectorInputPort("com_ref", 3) if com_ref else None
         self._plan = self.DeclareVectorInputPort("plan", PLAN_SIZE) if plan else None
+        self._push = self.DeclareVectorInputPort("external_force", 6) if external_force else None
+        self._push_link = int(external_link)
         # Stance/swing codes of the plan (biped_drake.gait RIGHT = 1, LEFT = 2) -> foot names.
         self._sides = dict(sides) if sides is not None else self._guess_sides()
         self._names = [f"{MARKERS}/force/{foot.name}" for foot in self._feet]
@@ -227,15 +235,9 @@ class WalkMarkers(LeafSystem):
         if self._wrench is not None:
             geom(f"{MARKERS}/zmp", Cylinder(0.025, 0.006), _ZMP_RGBA)
             for k, name in enumerate(self._names):
-                rgba = self._foot_rgba(k)
-                # Shaft: a unit cylinder on [0, 1] along z, scaled along z by the length;
-                # head: a cone whose apex is the tip (its node is moved to the tip).
-                m.SetTransform(f"{name}/shaft/mid", RigidTransform([0.0, 0.0, 0.5]))
-                geom(f"{name}/shaft/mid", Cylinder(0.011, 1.0), rgba)
-                m.SetTransform(
-                    f"{name}/head/flip", RigidTransform(RotationMatrix.MakeXRotation(math.pi))
-                )
-                geom(f"{name}/head/flip", MeshcatCone(0.05, 0.026, 0.026), rgba)
+                self._arrow_object(name, self._foot_rgba(k))
+        if self._push is not None:
+            self._arrow_object(f"{MARKERS}/push", _PUSH_RGBA)
         if self._plan is not None:
             for k, foot in enumerate(self._feet):
                 box = Box(2 * foot.half_length, 2 * foot.half_width, 0.004)
@@ -245,6 +247,25 @@ class WalkMarkers(LeafSystem):
                 box = Box(2 * foot.half_length + 0.01, 2 * foot.half_width + 0.01, 0.002)
                 geom(f"{MARKERS}/plan/stance", box, Rgba(0.2, 0.2, 0.2, 0.35))
         self._publish(context)
+
+    def _arrow_object(self, name: str, rgba: Rgba) -> None:
+        """Create an arrow at name: a shaft (unit cylinder on [0, 1] along z, scaled along z
+        by the length) and a head (a cone whose apex is the tip, its node moved there)."""
+        m = self._meshcat
+        m.SetTransform(f"{name}/shaft/mid", RigidTransform([0.0, 0.0, 0.5]))
+        self._set_object(f"{name}/shaft/mid", Cylinder(0.011, 1.0), rgba)
+        m.SetTransform(f"{name}/head/flip", RigidTransform(RotationMatrix.MakeXRotation(math.pi)))
+        self._set_object(f"{name}/head/flip", MeshcatCone(0.05, 0.026, 0.026), rgba)
+
+    def _arrow(self, name: str, tail, vector, t: float) -> None:
+        """Show the arrow at name from tail along vector [m] (hidden below 1 mm) at time t."""
+        L = float(np.linalg.norm(vector))
+        self._show(name, L > 1e-3, t)
+        if L > 1e-3:
+            m = self._meshcat
+            m.SetTransform(name, RigidTransform(_rotation_z_to(vector), tail), t)
+            m.SetProperty(f"{name}/shaft", "scale", [1.0, 1.0, L], t)
+            m.SetTransform(f"{name}/head", RigidTransform([0.0, 0.0, L + 0.05]), t)
 
     def _set_object(self, path: str, shape, rgba: Rgba) -> None:
         """Set shape at path/geom: transforms go on path, so the shape's own pose is kept."""
@@ -279,16 +300,9 @@ class WalkMarkers(LeafSystem):
             W = self._wrench.Eval(context).reshape(-1, 6)
             centers = np.array([robot.foot_pose(kin, foot)[1] for foot in self._feet])
             for k, name in enumerate(self._names):
-                f = W[k, :3]
-                fn = float(np.linalg.norm(f))
-                on = fn > 1.0  # [N] below: no contact (the plant reports exact zeros then)
-                self._show(name, on, t)
-                if not on:
-                    continue
-                L = max(fn * self._force_scale, 1e-3)
-                m.SetTransform(name, RigidTransform(_rotation_z_to(f), centers[k]), t)
-                m.SetProperty(f"{name}/shaft", "scale", [1.0, 1.0, L], t)
-                m.SetTransform(f"{name}/head", RigidTransform([0.0, 0.0, L + 0.05]), t)
+                f = W[k, :3]  # below 1 N: no contact (the plant reports exact zeros then)
+                scale = self._force_scale if np.linalg.norm(f) > 1.0 else 0.0
+                self._arrow(name, centers[k], scale * f, t)
             zmp_W = zmp(centers, W, self._ground)
             loaded = not np.isnan(zmp_W[0])
             self._show(f"{MARKERS}/zmp", loaded, t)
@@ -296,6 +310,9 @@ class WalkMarkers(LeafSystem):
                 m.SetTransform(f"{MARKERS}/zmp", RigidTransform(zmp_W + [0.0, 0.0, 0.003]), t)
         if self._plan is not None:
             self._publish_plan(self._plan.Eval(context), t)
+        if self._push is not None:  # the arrow ends at the pushed link's origin
+            arrow = PUSH_SCALE * self._push.Eval(context)[3:]
+            self._arrow(f"{MARKERS}/push", kin.p_WL[self._push_link] - arrow, arrow, t)
 
     def _publish_plan(self, plan: np.ndarray, t: float) -> None:
         m = self._meshcat
@@ -379,44 +396,8 @@ class Visualization:
         return path
 
 
-def add_visualization(
-    builder,
-    robot,
-    state_port,
-    meshcat: Meshcat,
-    *,
-    foot_wrench_port=None,
-    com_port=None,
-    com_ref_port=None,
-    plan_port=None,
-    publish_period: float = 1.0 / 32,
-    terrain: Terrain | None = None,
-    ground_extent=GROUND_EXTENT,
-    force_scale: float | None = None,
-    show_collision: bool = False,
-    robot_alpha: float = 1.0,
-    model_file=None,
-) -> Visualization:
-    """Return the Visualization added to builder: SceneGraph + Meshcat view of the robot.
-
-    state_port: the plant's "state" output [x; v] (paper order). foot_wrench_port: the
-    plant's "foot_wrenches" (arrows and ZMP); com_port / com_ref_port: a port whose first 3
-    entries are the COM / its reference [m] in W (default COM: computed from the state);
-    plan_port: the footstep planner's "plan". publish_period [s] throttles all Meshcat
-    updates (1/32 s is exact in binary, see DESIGN). terrain: drawn as the ground (default
-    Flat()). force_scale [m/N] (default: body weight -> 0.5 m). show_collision: also add the
-    collision geometry (hidden by default, toggled in Meshcat's menu). robot_alpha in
-    (0, 1]: opacity of the robot (< 1 shows the COM sphere and force arrows inside it; adds
-    Meshcat's alpha slider). model_file: the model to draw (default: the robot's own file).
-    """
-    if not isinstance(meshcat, Meshcat):
-        raise TypeError(
-            f"meshcat must be a pydrake.geometry.Meshcat (see make_meshcat), got {meshcat!r}"
-        )
-    period = _check_period(publish_period)
-    terrain = Flat() if terrain is None else terrain
-    if not isinstance(terrain, Terrain):
-        raise TypeError(f"terrain must be a biped_drake.model.terrain.Terrain, got {terrain!r}")
+def _check_ports(robot, state_port, foot_wrench_port, com_port, com_ref_port, plan_port):
+    """Raise ValueError for a port of the wrong size (names the port and the size wanted)."""
     n_state = robot.num_positions + robot.num_velocities
     if state_port.size() != n_state:
         raise ValueError(
@@ -430,13 +411,13 @@ def add_visualization(
     for name, port in (("com_port", com_port), ("com_ref_port", com_ref_port)):
         if port is not None and port.size() < 3:
             raise ValueError(f"{name} must have at least 3 entries (p_WCm [m]), got {port.size()}")
-    if plan_port is not None:
-        if plan_port.size() != PLAN_SIZE:
-            raise ValueError(f"plan_port must have size {PLAN_SIZE}, got {plan_port.size()}")
-    path = Path(model_file) if model_file is not None else _model_file(robot)
-    if not path.is_file():
-        raise FileNotFoundError(f"model file not found: {path}")
+    if plan_port is not None and plan_port.size() != PLAN_SIZE:
+        raise ValueError(f"plan_port must have size {PLAN_SIZE}, got {plan_port.size()}")
 
+
+def _add_robot_geometry(builder, robot, state_port, path: Path):
+    """Add SceneGraph with a geometry-only plant of the model posed from the paper state;
+    return (scene_graph, geometry_plant, to_q, to_pose)."""
     scene_graph = builder.AddSystem(SceneGraph())
     scene_graph.set_name("viz_scene_graph")
     # Geometry only: never added to the diagram, so never integrated (DESIGN).
@@ -456,9 +437,14 @@ def add_visualization(
     builder.Connect(
         to_pose.get_output_port(), scene_graph.get_source_pose_port(geometry_plant.get_source_id())
     )
-    alpha = float(robot_alpha)
+    return scene_graph, geometry_plant, to_q, to_pose
+
+
+def _add_visualizers(builder, scene_graph, meshcat, period, alpha, show_collision):
+    """Add the MeshcatVisualizer of the illustration geometry (and the collision geometry,
+    hidden); return the first."""
     if not 0.0 < alpha <= 1.0:
-        raise ValueError(f"robot_alpha must be in (0, 1], got {robot_alpha}")
+        raise ValueError(f"robot_alpha must be in (0, 1], got {alpha}")
     params = MeshcatVisualizerParams(publish_period=period, role=Role.kIllustration)
     if alpha < 1.0:
         params.enable_alpha_slider = True
@@ -475,6 +461,62 @@ def add_visualization(
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, col).set_name(
             "viz_meshcat_collision"
         )
+    return visualizer
+
+
+def add_visualization(
+    builder,
+    robot,
+    state_port,
+    meshcat: Meshcat,
+    *,
+    foot_wrench_port=None,
+    com_port=None,
+    com_ref_port=None,
+    plan_port=None,
+    external_force_port=None,
+    external_link: int = 0,
+    publish_period: float = 1.0 / 32,
+    terrain: Terrain | None = None,
+    ground_extent=GROUND_EXTENT,
+    force_scale: float | None = None,
+    show_collision: bool = False,
+    robot_alpha: float = 1.0,
+    model_file=None,
+) -> Visualization:
+    """Return the Visualization added to builder: SceneGraph + Meshcat view of the robot.
+
+    state_port: the plant's "state" output [x; v] (paper order). foot_wrench_port: the
+    plant's "foot_wrenches" (arrows and ZMP); com_port / com_ref_port: a port whose first 3
+    entries are the COM / its reference [m] in W (default COM: computed from the state);
+    plan_port: the footstep planner's "plan"; external_force_port: a push [torque, force]
+    (6) in W on the link external_link (an arrow). publish_period [s] throttles all Meshcat
+    updates (1/32 s is exact in binary, see DESIGN). terrain: drawn as the ground (default
+    Flat()). force_scale [m/N] (default: body weight -> 0.5 m). show_collision: also add the
+    collision geometry (hidden by default, toggled in Meshcat's menu). robot_alpha in
+    (0, 1]: opacity of the robot (< 1 shows the COM sphere and force arrows inside it; adds
+    Meshcat's alpha slider). model_file: the model to draw (default: the robot's own file).
+    """
+    if not isinstance(meshcat, Meshcat):
+        raise TypeError(
+            f"meshcat must be a pydrake.geometry.Meshcat (see make_meshcat), got {meshcat!r}"
+        )
+    period = _check_period(publish_period)
+    terrain = Flat() if terrain is None else terrain
+    if not isinstance(terrain, Terrain):
+        raise TypeError(f"terrain must be a biped_drake.model.terrain.Terrain, got {terrain!r}")
+    _check_ports(robot, state_port, foot_wrench_port, com_port, com_ref_port, plan_port)
+    if external_force_port is not None and external_force_port.size() != 6:
+        raise ValueError(f"external_force_port must have size 6, got {external_force_port.size()}")
+    path = Path(model_file) if model_file is not None else _model_file(robot)
+    if not path.is_file():
+        raise FileNotFoundError(f"model file not found: {path}")
+    scene_graph, geometry_plant, to_q, to_pose = _add_robot_geometry(
+        builder, robot, state_port, path
+    )
+    visualizer = _add_visualizers(
+        builder, scene_graph, meshcat, period, float(robot_alpha), show_collision
+    )
     ground = float(terrain.height(np.zeros(2))) if isinstance(terrain, Flat) else 0.0
     markers = builder.AddSystem(
         WalkMarkers(
@@ -485,20 +527,25 @@ def add_visualization(
             com=com_port is not None,
             com_ref=com_ref_port is not None,
             plan=plan_port is not None,
+            external_force=external_force_port is not None,
+            external_link=external_link,
             force_scale=force_scale,
             ground_height=ground,
         )  # fmt: skip
     )
     markers.set_name("viz_markers")
     builder.Connect(state_port, markers.GetInputPort("state"))
-    if foot_wrench_port is not None:
-        builder.Connect(foot_wrench_port, markers.GetInputPort("foot_wrenches"))
+    for name, port in (
+        ("foot_wrenches", foot_wrench_port),
+        ("plan", plan_port),
+        ("external_force", external_force_port),
+    ):
+        if port is not None:
+            builder.Connect(port, markers.GetInputPort(name))
     if com_port is not None:
         _connect_first3(builder, com_port, markers.GetInputPort("com"), "viz_com")
     if com_ref_port is not None:
         _connect_first3(builder, com_ref_port, markers.GetInputPort("com_ref"), "viz_com_ref")
-    if plan_port is not None:
-        builder.Connect(plan_port, markers.GetInputPort("plan"))
     draw_terrain(meshcat, terrain, ground_extent)
     meshcat.SetProperty("/Axes", "visible", False)  # its blue z axis looks like a force arrow
     meshcat.SetProperty("/Grid", "visible", False)  # the checkered ground replaces it

@@ -20,8 +20,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from biped_drake.config import ConfigError, WalkConfig
-from biped_drake.control.posture import FootWrenchQP, PostureGains
+from biped_drake.control.foot_wrench_qp import FootWrenchQP
+from biped_drake.control.posture import PostureGains
 from biped_drake.model.robot import RobotModel
+from biped_drake.sim.disturbances import PushSource
 from biped_drake.sim.verify import DynamicsVerifier
 from biped_drake.viz.meshcat import add_visualization
 from biped_drake.walking.controllers import FootstepPlanner, LegController, PostureController
@@ -46,43 +48,40 @@ class WalkingDiagram:
     visualization: object = None  # biped_drake.viz.meshcat.Visualization when meshcat is given
     verifier: DynamicsVerifier | None = None  # None when config.verify_every == 0
     monitor: FallMonitor | None = None  # ends the simulation at a fall
+    terrain: object = None  # the world's biped_drake.model.terrain.Terrain
 
 
-def make_plant(config: WalkConfig, robot: RobotModel):
+def make_plant(config: WalkConfig, robot: RobotModel, terrain=None):
     """Return the plant of config.plant: "impulse" (the paper's, default) or "drake" (SAP).
 
-    Both have the same ports (input "joint_torque"; outputs "state", "foot_wrenches",
-    "contact_impulses", "contact_active") and set_state(context, x, v).
+    Both have the same ports (inputs "joint_torque", "external_force"; outputs "state",
+    "foot_wrenches", "contact_impulses", "contact_active") and set_state(context, x, v), on
+    the world of config.terrain (or the given Terrain); the external force acts on the
+    pushes' body (default the base).
     """
-    from biped_drake.model.terrain import Flat
-
     c = config.contact
+    terrain = config.terrain_model() if terrain is None else terrain
+    body = config.pushes[0].body if config.pushes and config.pushes[0].body else None
     if config.plant == "impulse":
         from biped_drake.sim.impulse_plant import ImpulsePlant
 
         return ImpulsePlant(
-            robot, time_step=config.time_step, terrain=Flat(), friction=c.friction,
-            restitution=c.restitution, interior_point=c.interior_point,
+            robot, time_step=config.time_step, terrain=terrain, friction=c.friction,
+            restitution=c.restitution, interior_point=c.interior_point, external_body=body,
         )  # fmt: skip
     if config.plant == "drake":
         from biped_drake.sim.drake_plant import DrakePlant
 
         return DrakePlant(
-            robot, time_step=config.time_step, friction=c.friction, restitution=c.restitution
-        )
+            robot, time_step=config.time_step, friction=c.friction, restitution=c.restitution,
+            terrain=terrain, external_body=body,
+        )  # fmt: skip
     raise ConfigError("plant", f"must be 'impulse' or 'drake', got {config.plant!r}")
 
 
-def build_walking_diagram(
-    config: WalkConfig, robot: RobotModel | None = None, meshcat=None
-) -> WalkingDiagram:
-    """Return the walking diagram built from config (and the robot, if already loaded)."""
-    setup = make_setup(config, robot)
-    robot = setup.robot
-    p = config.posture
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(make_plant(config, robot))
-    plant.set_name("plant")
+def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
+    """Add the footstep planner, posture controller and leg controller; return them."""
+    robot, p = setup.robot, config.posture
     planner = builder.AddSystem(
         FootstepPlanner(
             robot,
@@ -96,7 +95,7 @@ def build_walking_diagram(
     planner.set_name("footstep_planner")
     foot = robot.feet[0]
     qp = FootWrenchQP(
-        mu=config.contact.friction * 0.9,  # a margin on the model's friction
+        mu=config.contact.friction * p.friction_margin,
         mu_yaw=p.yaw_friction,
         d_x=foot.half_length - p.zmp_margin,
         d_y=foot.half_width - p.zmp_margin,
@@ -117,18 +116,22 @@ def build_walking_diagram(
         )  # fmt: skip
     )
     posture.set_name("posture_controller")
-    theta_rest = setup.x0[12:].copy()
     legs = builder.AddSystem(
         LegController(
             robot,
             setup.legs,
             setup.schedule,
-            theta_rest,
+            setup.x0[12:].copy(),
             config.gait.swing_height,
             control_ticks=config.control_ticks,
         )  # fmt: skip
     )
     legs.set_name("leg_controller")
+    return planner, posture, legs
+
+
+def _connect_loop(builder, plant, planner, posture, legs) -> None:
+    """Wire the control loop: plant state -> planner, posture, legs -> joint torque."""
     state = plant.GetOutputPort("state")
     builder.Connect(state, planner.GetInputPort("state"))
     builder.Connect(state, posture.GetInputPort("state"))
@@ -136,8 +139,23 @@ def build_walking_diagram(
     builder.Connect(state, legs.GetInputPort("state"))
     builder.Connect(planner.GetOutputPort("plan"), legs.GetInputPort("plan"))
     builder.Connect(posture.GetOutputPort("foot_wrench_ref"), legs.GetInputPort("foot_wrench_ref"))
-    builder.Connect(legs.GetOutputPort("joint_torque"), plant.get_input_port())
-    period = config.time_step * config.control_ticks
+    builder.Connect(legs.GetOutputPort("joint_torque"), plant.GetInputPort("joint_torque"))
+
+
+def build_walking_diagram(
+    config: WalkConfig, robot: RobotModel | None = None, meshcat=None
+) -> WalkingDiagram:
+    """Return the walking diagram built from config (and the robot, if already loaded)."""
+    setup = make_setup(config, robot)
+    robot = setup.robot
+    terrain = config.terrain_model()
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(make_plant(config, robot, terrain))
+    plant.set_name("plant")
+    planner, posture, legs = _add_controllers(builder, config, setup)
+    _connect_loop(builder, plant, planner, posture, legs)
+    state = plant.GetOutputPort("state")
+    period = config.control_period
     loggers = {
         "state": LogVectorOutput(state, builder, period),
         "foot_wrenches": LogVectorOutput(plant.GetOutputPort("foot_wrenches"), builder, period),
@@ -145,9 +163,16 @@ def build_walking_diagram(
         "wrench_ref": LogVectorOutput(posture.GetOutputPort("foot_wrench_ref"), builder, period),
         "plan": LogVectorOutput(planner.GetOutputPort("plan"), builder, period),
     }
+    push_port = None
+    if config.pushes:  # the disturbances (DESIGN "Disturbances and terrain"), logged
+        pushes = builder.AddSystem(PushSource([p.push() for p in config.pushes]))
+        pushes.set_name("pushes")
+        push_port = pushes.GetOutputPort("external_force")
+        builder.Connect(push_port, plant.GetInputPort("external_force"))
+        loggers["external_force"] = LogVectorOutput(push_port, builder, period)
     # The fall watch (DESIGN "How a run ends"): checked every control period, it ends the
     # simulation at a fall; its signals are logged with the rest.
-    monitor = builder.AddSystem(FallMonitor(robot, setup.z_c, period))
+    monitor = builder.AddSystem(FallMonitor(robot, setup.z_c, period, terrain))
     monitor.set_name("fall_monitor")
     builder.Connect(state, monitor.GetInputPort("state"))
     loggers["fall_signals"] = LogVectorOutput(
@@ -173,10 +198,22 @@ def build_walking_diagram(
             builder, robot, state, meshcat,
             foot_wrench_port=plant.GetOutputPort("foot_wrenches"),
             com_ref_port=posture.GetOutputPort("com_target"),
-            plan_port=planner.GetOutputPort("plan"),
+            plan_port=planner.GetOutputPort("plan"), external_force_port=push_port,
+            external_link=robot.link_index(plant.external_body), terrain=terrain,
         )  # fmt: skip
     diagram = builder.Build()
     diagram.set_name("biped_walking")
     return WalkingDiagram(
-        diagram, setup, plant, planner, posture, legs, loggers, meshcat, viz, verifier, monitor
+        diagram,
+        setup,
+        plant,
+        planner,
+        posture,
+        legs,
+        loggers,
+        meshcat,
+        viz,
+        verifier,
+        monitor,
+        terrain,
     )

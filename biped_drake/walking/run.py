@@ -288,6 +288,19 @@ def write_run(
     return files
 
 
+def _ground_under_feet(terrain, P, W):
+    """Return the ZMP plane height [m] per sample: 0.0 on flat ground (or none given), else
+    the normal-force weighted terrain height under the sole centers P (T, nf, 3)."""
+    from biped_drake.model.terrain import Flat
+
+    if terrain is None or (isinstance(terrain, Flat) and terrain.height0 == 0.0):
+        return 0.0
+    z = terrain.height(P[..., :2])  # (T, nf)
+    fz = np.maximum(W[..., 2], 0.0)
+    total = fz.sum(axis=-1)
+    return np.where(total > 0.0, (fz * z).sum(axis=-1) / np.where(total > 0, total, 1.0), 0.0)
+
+
 def collect_log(wd: WalkingDiagram, root_context) -> dict:
     """Return the log of DESIGN's results folder from the diagram's loggers."""
     setup = wd.setup
@@ -314,17 +327,22 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     iR = order.index(setup.legs[RIGHT].foot.name)
     iL = order.index(setup.legs[LEFT].foot.name)
     wR, wL = Wf[:, 6 * iR : 6 * iR + 6], Wf[:, 6 * iL : 6 * iL + 6]
-    # ZMP on the ground plane z = 0 from the wrenches the plant applied (Fig. 8).
-    zmp_W = zmp(np.stack([feet[RIGHT], feet[LEFT]], axis=1), np.stack([wR, wL], axis=1))
     # Support from the contact the plant applied: a foot supports when it carries more than
     # SUPPORT_LOAD (2 %) of the weight (lighter touches, e.g. a toe leaving, are not steps).
     threshold = SUPPORT_LOAD * robot.total_mass * GRAVITY
     loaded_R, loaded_L = wR[:, 2] > threshold, wL[:, 2] > threshold
+    # ZMP from the wrenches the plant applied (Fig. 8), on the ground plane under the feet:
+    # z = 0 on flat ground, else the normal-force weighted terrain height at the soles.
+    P, W = np.stack([feet[RIGHT], feet[LEFT]], axis=1), np.stack([wR, wL], axis=1)
+    height = _ground_under_feet(wd.terrain, P, W)
+    zmp_W = zmp(P, W, height)
     contact = np.select(
         [loaded_R & loaded_L, loaded_R, loaded_L], [DOUBLE, RIGHT, LEFT], default=NONE
     )
     support = debounce(contact, DEBOUNCE_SAMPLES)
-    extra = {}
+    extra = {"external_force": np.zeros((T, 6))}  # [torque, force] pushes (W), zero: none
+    if "external_force" in logs:
+        extra["external_force"] = logs["external_force"].data().T
     if "fall_signals" in logs:  # the FallMonitor's [tilt deg, COM height m, clearance m]
         F = logs["fall_signals"].data().T
         extra.update(tilt=F[:, 0], com_height=F[:, 1], body_clearance=F[:, 2])
