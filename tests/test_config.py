@@ -151,8 +151,12 @@ INVALID = [  # (dotted field set, bad value, field named in the error)
     ("posture.yaw_friction", -0.01, "posture.yaw_friction"),
     ("contact.friction", 0.0, "contact.friction"),
     ("contact.restitution", 1.5, "contact.restitution"),
-    ("contact.terrain", "slope:5", "contact.terrain"),
-    ("contact.terrain", "ice", "contact.terrain"),
+    ("posture.friction_margin", 0.0, "posture.friction_margin"),
+    ("posture.friction_margin", 1.1, "posture.friction_margin"),
+    ("terrain", "slope:60", "terrain"),
+    ("terrain", "ice", "terrain"),
+    ("terrain", 5, "terrain"),
+    ("time_step", 0.01, "time_step"),
 ]
 
 
