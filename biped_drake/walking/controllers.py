@@ -31,6 +31,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake._jit import kernel
 from biped_drake.control import dipm
+from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_P_LAND,
@@ -44,7 +45,7 @@ from biped_drake.control.plan import (
     PLAN_X3,
     other,
 )
-from biped_drake.control.posture import FootWrenchQP, PostureGains, posture_feedback
+from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
 from biped_drake.control.swing import swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
