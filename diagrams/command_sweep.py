@@ -1,51 +1,54 @@
 #!/usr/bin/env python3
-"""Sweep the walking command: every (velocity, step period) of a grid, on each plant.
+"""Walking acceptance over a grid of commands (velocity x step period) on each plant, on Dask.
 
-Each grid point is a walk of --duration s with the default configuration but for
-`gait.velocity` and `gait.step_period`, judged by the default walk's acceptance
-(tests/test_walk.py): no fall; mean forward COM speed over the last 5 s within 10 % of the
-command (2 cm/s at 0); horizontal COM tracking RMS error < 1 cm; the ZMP of the applied
-wrenches inside the support polygon (margin > 0); lateral drift < 0.15 m. Prints one row
-per walk and a last line with the number that passed and the tightest ZMP margin.
+    python diagrams/command_sweep.py [--plants impulse drake] [--velocities 0 0.1 ...]
+        [--periods 0.4 0.45 ...] [--duration 10] [--workers N | --scheduler ADDRESS]
+        [--out results/command_sweep]
 
-    python diagrams/command_sweep.py                                  # 5 x 5 grid, both plants
-    python diagrams/command_sweep.py --plants impulse --velocities 0 0.4 --periods 0.4 0.6
-
-Exit status 0 when every walk passes, 1 when some fails, 2 for bad arguments (one line).
+Every (plant, v, T) is one 10 s walk (`biped_drake.walking.task.walk_task`, one Dask task
+each); a walk passes the default walk's acceptance when it completes without a fall, its mean
+speed over the last 5 s is within 10 % of v (2 cm/s at v = 0), its COM RMS error is under
+1 cm, its ZMP stays inside the support polygon and its lateral drift is under 0.15 m. Writes
+results.csv and sweep.json (biped_drake.sweep) and command_sweep.png (a pass/fail map per
+plant with the ZMP margins) in --out; a rerun with the same --out skips the walks done.
+Exit status 0 all pass, 1 some fail, 2 bad arguments, 130 interrupted.
 """
 
 from __future__ import annotations
 
 import itertools
 import sys
-import time
+from pathlib import Path
 
 from biped_drake.cli import ScriptParser, nonnegative, positive
-from biped_drake.config import ConfigError, WalkConfig
-from biped_drake.walking.run import run_walk
+from biped_drake.config import ConfigError
+from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args
+from biped_drake.walking.task import config_from_params, walk_task
 
 PLANTS = ("impulse", "drake")
 
 
-def acceptance(m: dict, velocity: float) -> list[str]:
-    """Return the failed acceptance checks of a walk's metrics (empty: it passed)."""
+def acceptance(row: dict, velocity: float) -> list[str]:
+    """Return the failed acceptance checks of a sweep row (empty: it passed)."""
+    if row["outcome"] != "completed":
+        return [row["outcome"]]
     failed = []
-    if m["fell"]:
-        failed.append("fell")
-    if not abs(m["mean_speed"] - velocity) < max(0.1 * velocity, 0.02):
+    speed, com, zmp, drift = (row.get(k) for k in ("mean_speed", "com_rms_error",
+                                                   "zmp_margin_min", "lateral_drift"))  # fmt: skip
+    if speed is None or not abs(speed - velocity) < max(0.1 * velocity, 0.02):
         failed.append("speed")
-    if not m["com_rms_error"] < 0.01:
+    if com is None or not com < 0.01:
         failed.append("COM")
-    if m["zmp_margin_min"] is None or not m["zmp_margin_min"] > 0.0:
+    if zmp is None or not zmp > 0.0:
         failed.append("ZMP")
-    if not abs(m["lateral_drift"]) < 0.15:
+    if drift is None or not abs(drift) < 0.15:
         failed.append("drift")
     return failed
 
 
 def build_parser() -> ScriptParser:
     """Return the command-line parser."""
-    p = ScriptParser(description=__doc__.split("\n\n")[0])
+    p = ScriptParser(prog="command_sweep.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--plants", nargs="+", choices=PLANTS, default=list(PLANTS))
     p.add_argument(
         "--velocities", nargs="+", type=nonnegative, default=[0.0, 0.1, 0.2, 0.3, 0.4],
@@ -56,48 +59,88 @@ def build_parser() -> ScriptParser:
         metavar="S", help="step periods [s] (0.4 0.45 0.5 0.55 0.6)",
     )  # fmt: skip
     p.add_argument("--duration", type=positive, default=10.0, help="simulated s per walk (10)")
+    add_sweep_arguments(p, default_out="results/command_sweep")
     return p
+
+
+def plot(rows: list[dict], path: Path) -> Path:
+    """Save the pass/fail map: per plant, velocity x step period cells with the ZMP margin."""
+    from matplotlib.figure import Figure
+
+    plants = sorted({r["plant"] for r in rows}, key=PLANTS.index)
+    fig = Figure(figsize=(5.0 * len(plants), 4.2))
+    for k, plant in enumerate(plants):
+        ax = fig.add_subplot(1, len(plants), k + 1)
+        mine = [r for r in rows if r["plant"] == plant]
+        vs = sorted({r["gait.velocity"] for r in mine})
+        Ts = sorted({r["gait.step_period"] for r in mine})
+        for r in mine:
+            i, j = Ts.index(r["gait.step_period"]), vs.index(r["gait.velocity"])
+            ok = not acceptance(r, r["gait.velocity"])
+            ax.add_patch(_cell(j, i, "tab:green" if ok else "tab:red"))
+            zmp = r.get("zmp_margin_min")
+            text = "-" if zmp is None else f"{1e3 * zmp:+.0f} mm"
+            ax.text(j, i, text, ha="center", va="center", fontsize="small", color="white")
+        ax.set_xlim(-0.5, len(vs) - 0.5)
+        ax.set_ylim(-0.5, len(Ts) - 0.5)
+        ax.set_xticks(range(len(vs)), [f"{v:g}" for v in vs])
+        ax.set_yticks(range(len(Ts)), [f"{T:g}" for T in Ts])
+        ax.set_xlabel("commanded velocity [m/s]")
+        ax.set_ylabel("step period [s]")
+        ax.set_title(f"{plant}: pass (green) / fail (red), min ZMP margin", fontsize="medium")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _cell(x, y, color):
+    from matplotlib.patches import Rectangle
+
+    return Rectangle((x - 0.48, y - 0.48), 0.96, 0.96, color=color, alpha=0.85)
 
 
 def main(argv=None) -> int:
     """Run the sweep; return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    configs = []
+    runs = []
     for plant, v, T in itertools.product(args.plants, args.velocities, args.periods):
-        config = WalkConfig(duration=args.duration, plant=plant, verify_every=0)
-        config.gait.velocity, config.gait.step_period = v, T
+        params = {"plant": plant, "gait.velocity": v, "gait.step_period": T,
+                  "duration": args.duration}  # fmt: skip
         try:
-            config.validate()
+            config_from_params(params)
         except ConfigError as err:
             parser.error(str(err))
-        configs.append(config)
-    start = time.perf_counter()
-    passed, margins = 0, []
+        runs.append(params)
+    result = run_sweep_from_args(runs, walk_task, args)
+    rows = result.rows
     print(f"{'plant':8s} {'v [m/s]':>8s} {'T [s]':>6s}  {'speed':>7s} {'COM RMS':>8s}"
-          f" {'ZMP min':>8s} {'drift':>7s}  result")  # fmt: skip
-    for config in configs:
-        m = run_walk(config).metrics
-        failed = acceptance(m, config.gait.velocity)
+          f" {'ZMP min':>9s} {'drift':>8s}  result")  # fmt: skip
+    passed = 0
+    for r in rows:
+        failed = acceptance(r, r["gait.velocity"])
         passed += not failed
-        if m["zmp_margin_min"] is not None:
-            margins.append((m["zmp_margin_min"], config.plant, config.gait))
-        zmp = "-" if m["zmp_margin_min"] is None else f"{1e3 * m['zmp_margin_min']:+.1f} mm"
+        fmt = lambda v, s, k=1.0: "-" if v is None else format(k * v, s)  # noqa: E731
         print(
-            f"{config.plant:8s} {config.gait.velocity:8.2f} {config.gait.step_period:6.2f}  "
-            f"{m['mean_speed']:7.4f} {1e3 * m['com_rms_error']:5.2f} mm {zmp:>8s} "
-            f"{1e3 * m['lateral_drift']:+5.1f} mm  {'pass' if not failed else ', '.join(failed)}",
-            flush=True,
+            f"{r['plant']:8s} {r['gait.velocity']:8.2f} {r['gait.step_period']:6.2f}  "
+            f"{fmt(r['mean_speed'], '7.4f')} {fmt(r['com_rms_error'], '5.2f', 1e3)} mm "
+            f"{fmt(r['zmp_margin_min'], '+6.1f', 1e3)} mm {fmt(r['lateral_drift'], '+5.1f', 1e3)}"
+            f" mm  {'pass' if not failed else ', '.join(failed)}"
         )
-    line = f"{passed} of {len(configs)} walks pass"
+    margins = [(r["zmp_margin_min"], r) for r in rows if r.get("zmp_margin_min") is not None]
+    line = f"{passed} of {len(rows)} walks pass"
     if margins:
-        low, plant, gait = min(margins, key=lambda r: r[0])
+        low, r = min(margins, key=lambda m: m[0])
         line += (
-            f"; tightest ZMP margin {1e3 * low:+.2f} mm ({plant}, {gait.velocity:g} m/s, "
-            f"{gait.step_period:g} s/step)"
+            f"; tightest ZMP margin {1e3 * low:+.2f} mm ({r['plant']}, {r['gait.velocity']:g} "
+            f"m/s, {r['gait.step_period']:g} s/step)"
         )
-    print(f"{line}; wall time {time.perf_counter() - start:.0f} s")
-    return 0 if passed == len(configs) else 1
+    if rows:
+        print(f"figure: {plot(rows, Path(args.out) / 'command_sweep.png')}")
+    print(f"{line}; sweep wall time {result.wall_time:.0f} s")
+    if result.interrupted:
+        return 130
+    return 0 if passed == len(runs) else 1
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -94,7 +95,15 @@ def open_client(
         with Client(cluster, set_as_default=False) as client:
             yield client, ClusterInfo("LocalCluster", cluster.scheduler_address)
     finally:
-        cluster.close()
+        # Workers that imported pydrake take a few seconds to exit: the nanny then kills
+        # them and logs a warning per worker, expected here, so it is not shown.
+        nanny = logging.getLogger("distributed.nanny")
+        level = nanny.level
+        nanny.setLevel(logging.ERROR)
+        try:
+            cluster.close()
+        finally:
+            nanny.setLevel(level)
 
 
 def _local_cluster(n_workers: int, retries: int) -> LocalCluster:

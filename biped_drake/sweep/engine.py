@@ -6,6 +6,7 @@ writes ``results.csv`` and ``sweep.json`` in ``out_dir``; ``run_id`` gives a run
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import time
@@ -248,6 +249,7 @@ def run_sweep(
     retries: int = 2,
     progress: bool = True,
     connect_timeout: float = 10.0,
+    session=None,
 ) -> SweepResult:
     """Return the SweepResult of evaluating ``fn(params)`` for every run not yet in
     ``out_dir/results.csv``, one Dask task each, on a new LocalCluster of ``workers`` processes
@@ -263,7 +265,8 @@ def run_sweep(
     sweep.json with ``interrupted: true`` and returns (``exit_code`` 130).
     Raises ValueError for bad input (no runs, fn not callable, a bad option), TimeoutError
     (an OSError) if no scheduler answers within ``connect_timeout`` [s], OSError if something
-    else answers.
+    else answers. session: a ``(client, info)`` of `biped_drake.sweep.cluster.open_client`
+    to run on (left open: several sweeps, e.g. the rounds of a bisection, share a cluster).
     """
     todo_all = normalize_runs(runs)
     _check_options(fn, workers, scheduler, retries, connect_timeout)
@@ -299,7 +302,12 @@ def run_sweep(
         elif todo:
             from biped_drake.sweep.cluster import open_client
 
-            with open_client(workers, scheduler, retries, connect_timeout) as (client, info):
+            with contextlib.ExitStack() as stack:
+                if session is None:
+                    session = stack.enter_context(
+                        open_client(workers, scheduler, retries, connect_timeout)
+                    )
+                client, info = session
                 meta.update(cluster=info.kind, scheduler=info.address)
                 sweep.workers = _count_workers(client, workers or 0)
                 show.note(
