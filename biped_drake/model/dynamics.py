@@ -24,32 +24,15 @@ Generalized velocity (paper, DESIGN): v = [v_B (3), omega_B (3), omega (N)], v_B
 of the base origin in W, omega_B the base angular velocity in W. The base generalized force is
 u_B = [f_B; n_B] with n_B the moment about the base origin, in W.
 
-The tree is given as arrays (see `Tree`), extracted once from a MultibodyPlant by
+The tree is given as arrays (`biped_drake.model.tree.Tree`), extracted once from a MultibodyPlant by
 `biped_drake.RobotModel`. Link 0 is the base; links are in topological order.
 
-Speed (this is the simulator's inner loop; the arrays are tiny: biped20 has 21 links and
-26 velocities). The recursions are plain loops over the links in topological order,
-compiled by numba (`biped_drake._jit.kernel`), so a call costs its flops plus numba's
-dispatch (~0.3 us, plus ~0.1-0.4 us per array passed or returned), not one numpy call per
-operation as in a vectorized numpy version (kinematics + H + b of biped20: ~9 us here,
-~85 us in numpy):
+Compiled (numba, `biped_drake._jit.kernel`) loops over the links in topological order: one
+kernel per public function, `dynamics_terms` computing kinematics, H and b in one call (the
+plant's and controller's hot path); notes on the design and timings: docs/decisions.md
+("Newton-Euler kernels"), benchmarks/dynamics.py.
 
-- `Tree.__post_init__` packs what does not depend on the state into two arrays per tree:
-  the topology (parent, velocity column of each link) and per-link constants, among them
-  the joint transform X_PC(theta) = X_PF Rot(axis, theta) X_MC as B0 + sin B1 + cos B2
-  (Rodrigues, Eq 49: Rot = I + s [a x] + (1 - c) [a x]^2);
-- one kernel per public function; `dynamics_terms` computes the kinematics, H and b in one
-  kernel call sharing the forward pass (the plant's and controller's hot path);
-- H by the unit-acceleration construction above (composite inertias of the subtrees);
-- `kinematics` and `dynamics_terms` fill arrays allocated by the caller (measured ~1 us
-  faster than returning 5-7 arrays allocated in the kernel); the other kernels return
-  their one or two arrays; `Kinematics.link_jacobians` is computed on first use;
-- the kernels do not check bounds: the wrappers check the lengths of x, v, vdot, gravity
-  and the point arrays, and the kernels the link indices of points.
-
-The machine code is cached in `__pycache__`: the first run compiles it (~10 s for all
-kernels, read-only input arrays being a variant of their own), later runs load it.
-Timings against MultibodyPlant: benchmarks/dynamics.py.
+Imports: numpy, biped_drake (_jit, rotation, model.tree).
 """
 
 from __future__ import annotations
@@ -60,107 +43,28 @@ from functools import cached_property
 import numpy as np
 
 from biped_drake._jit import kernel
-from biped_drake.rotation import skew
+from biped_drake.model.tree import (  # noqa: F401 - Tree: re-exported (part of the API here)
+    CST_AXIS_P,
+    CST_COM,
+    CST_ICM,
+    CST_MASS,
+    CST_P_PF,
+    CST_R0,
+    CST_R1,
+    CST_R2,
+    CST_T0,
+    CST_T1,
+    CST_T2,
+    Tree,
+    spatial_inertias,
+    topology_from_mask,
+)
 
 GRAVITY = 9.81  # [m/s^2] the gravitational acceleration (one constant for the package)
 GRAVITY_W = np.array([0.0, 0.0, -GRAVITY])  # [m/s^2], default gravity in W
 
-# Columns of Tree._cst, the per-link constants of the kernels (3x3 blocks row-major):
-# the joint transform X_PL(theta) = [R0 + s R1 + c R2, t0 + s t1 + c t2] (s, c of theta),
-# the joint axis in the parent frame (R_PF a) and the joint origin p_PF, the mass, the COM
-# in the link frame and the rotational inertia about the COM in the link frame.
-_R0, _R1, _R2, _T0, _T1, _T2 = 0, 9, 18, 27, 30, 33
-_AXIS_P, _P_PF, _MASS, _COM, _ICM = 36, 39, 42, 43, 46
-_NCST = 55
-
 _NO_LINKS = np.zeros(0, dtype=np.int64)
 _NO_POINTS = np.zeros((0, 3))
-
-
-@dataclass(frozen=True)
-class Tree:
-    """Kinematic tree as arrays; link 0 is the floating base, links in topological order.
-
-    For link i with parent P (i >= 1): X_PL(theta) = X_PF * Rot(axis_F, theta) * X_MC, where
-    F is the joint frame on the parent and M the joint frame on the child (coincident at
-    theta = 0), C the child link frame. Welded links have q_index == N (a zero angle).
-    """
-
-    parent: np.ndarray  # (L,) int, -1 for the base
-    q_index: np.ndarray  # (L,) int, joint angle index in theta; N for base and welds
-    col: np.ndarray  # (L,) int, velocity column 6 + j of the link's joint; -1 if none
-    R_PF: np.ndarray  # (L,3,3)
-    p_PF: np.ndarray  # (L,3) [m]
-    R_MC: np.ndarray  # (L,3,3)
-    p_MC: np.ndarray  # (L,3) [m]
-    axis_F: np.ndarray  # (L,3) unit joint axis in F (= M)
-    mass: np.ndarray  # (L,) [kg]
-    com_L: np.ndarray  # (L,3) [m] COM in the link frame
-    I_Lcm: np.ndarray  # (L,3,3) [kg m^2] rotational inertia about the COM, link frame
-    damping: np.ndarray  # (N,) [N m s/rad] viscous damping D_i (Eq 62)
-    levels: tuple  # tuple of int arrays: links at depth 1, 2, ...
-    mask: np.ndarray  # (L, 6+N) float: 1 where column k moves link i (ancestor-or-self)
-    col_link: np.ndarray  # (N,) int: the link that joint column 6 + j belongs to (its child)
-
-    def __post_init__(self) -> None:
-        L = self.parent.shape[0]
-        # Topology for the kernels: parent (-1 for the base), velocity column (-1: none).
-        col = np.full(L, -1, dtype=np.int64)
-        col[self.col_link] = 6 + np.arange(self.col_link.shape[0])
-        topo = np.stack([np.asarray(self.parent, dtype=np.int64), col], axis=1)
-        topo[0, 0] = -1
-
-        X_PF = np.zeros((L, 4, 4))
-        X_PF[:, :3, :3] = self.R_PF
-        X_PF[:, :3, 3] = self.p_PF
-        X_PF[:, 3, 3] = 1.0
-        X_MC = np.zeros((L, 4, 4))
-        X_MC[:, :3, :3] = self.R_MC
-        X_MC[:, :3, 3] = self.p_MC
-        X_MC[:, 3, 3] = 1.0
-        # X_PC(theta) = X_PF Rot(axis, theta) X_MC with Rot = I + s K + (1 - c) K^2, K = [a x]
-        # (Rodrigues, Eq 49), is B0 + s B1 + c B2 with B0 = X_PF (I + K^2) X_MC,
-        # B1 = X_PF K X_MC, B2 = -X_PF K^2 X_MC. Base and welds have K = 0.
-        K4 = np.zeros((L, 4, 4))
-        K4[:, :3, :3] = skew(self.axis_F)
-        K4[col < 0] = 0.0
-        K4sq = K4 @ K4
-        B = np.stack(
-            [X_PF @ (np.eye(4) + K4sq) @ X_MC, X_PF @ K4 @ X_MC, -(X_PF @ K4sq @ X_MC)], axis=1
-        )
-        cst = np.zeros((L, _NCST))
-        for n, (r, t) in enumerate(((_R0, _T0), (_R1, _T1), (_R2, _T2))):
-            cst[:, r : r + 9] = B[:, n, :3, :3].reshape(L, 9)
-            cst[:, t : t + 3] = B[:, n, :3, 3]
-        # The joint axis is fixed by its own rotation, so in W it is R_WP R_PF a.
-        cst[:, _AXIS_P : _AXIS_P + 3] = np.einsum("lij,lj->li", self.R_PF, self.axis_F)
-        cst[:, _P_PF : _P_PF + 3] = self.p_PF
-        cst[:, _MASS] = self.mass
-        cst[:, _COM : _COM + 3] = self.com_L
-        cst[:, _ICM : _ICM + 9] = self.I_Lcm.reshape(L, 9)
-        for k, val in {
-            "_topo": topo,
-            "_cst": cst,
-            "_total_mass": float(self.mass.sum()),
-            "_shape": (L, 6 + self.damping.shape[0]),  # (L, nv)
-            "_nx": 12 + self.damping.shape[0],
-        }.items():
-            object.__setattr__(self, k, val)
-
-    @property
-    def num_links(self) -> int:
-        """Number of links L (the base included)."""
-        return int(self.parent.shape[0])
-
-    @property
-    def num_joints(self) -> int:
-        """Number of revolute joints N."""
-        return int(self.damping.shape[0])
-
-    @property
-    def num_velocities(self) -> int:
-        """Size 6 + N of the paper's velocity v."""
-        return 6 + self.num_joints
 
 
 @dataclass(frozen=True)
@@ -187,39 +91,7 @@ class Kinematics:
         """Return the (L,2) topology (parent, velocity column) the kernels recurse over."""
         if self.tree is not None:
             return self.tree._topo
-        return _topology_from_mask(self.mask, self.col_link)
-
-
-def _topology_from_mask(mask: np.ndarray, col_link: np.ndarray) -> np.ndarray:
-    """Return (L,2) [parent, column] of a tree known only by its ancestor mask.
-
-    The parent's columns are the link's own minus its joint column; any link with those
-    columns (the first in topological order) has the parent's velocity, and column k is
-    removed only at its own link, so the subtree sums of the backward pass are unchanged.
-    """
-    L = mask.shape[0]
-    topo = np.full((L, 2), -1, dtype=np.int64)
-    topo[col_link, 1] = 6 + np.arange(col_link.shape[0])
-    for i in range(1, L):
-        target = mask[i].copy()
-        if topo[i, 1] >= 0:
-            target[topo[i, 1]] = 0.0
-        topo[i, 0] = int(np.nonzero((mask[:i] == target).all(axis=1))[0][0])
-    return topo
-
-
-def spatial_inertias(R_WL: np.ndarray, p_WCm: np.ndarray, tree: Tree) -> np.ndarray:
-    """Return the links' spatial inertias about Wo in W (L,6,6), angular rows first."""
-    m = tree.mass
-    I_Wcm = R_WL @ tree.I_Lcm @ R_WL.transpose(0, 2, 1)
-    C = skew(p_WCm)
-    mC = m[:, None, None] * C
-    out = np.empty((tree.num_links, 6, 6))
-    out[:, :3, :3] = I_Wcm - mC @ C  # I_cm + m [c]x [c]x^T
-    out[:, :3, 3:] = mC
-    out[:, 3:, :3] = -mC  # m [c]x^T
-    out[:, 3:, 3:] = m[:, None, None] * np.eye(3)
-    return out
+        return topology_from_mask(self.mask, self.col_link)
 
 
 # ---------------------------------------------------------------------------- kernels
@@ -257,8 +129,8 @@ def _kinematics_fill(topo, cst, x, R_WL, p_WL, S, p_WCm, I_Wo):
         for r in range(3):
             for m in range(3):
                 e = 3 * r + m
-                R_PL[r, m] = cst[i, _R0 + e] + s * cst[i, _R1 + e] + c * cst[i, _R2 + e]
-            p_PL[r] = cst[i, _T0 + r] + s * cst[i, _T1 + r] + c * cst[i, _T2 + r]
+                R_PL[r, m] = cst[i, CST_R0 + e] + s * cst[i, CST_R1 + e] + c * cst[i, CST_R2 + e]
+            p_PL[r] = cst[i, CST_T0 + r] + s * cst[i, CST_T1 + r] + c * cst[i, CST_T2 + r]
         # Link pose 0A_i = 0A_parent pA_i (Fig. 5).
         for r in range(3):
             acc = p_WL[P, r]
@@ -277,8 +149,8 @@ def _kinematics_fill(topo, cst, x, R_WL, p_WL, S, p_WCm, I_Wo):
                 az = 0.0
                 ao = p_WL[P, r]
                 for m in range(3):
-                    az += R_WL[P, r, m] * cst[i, _AXIS_P + m]
-                    ao += R_WL[P, r, m] * cst[i, _P_PF + m]
+                    az += R_WL[P, r, m] * cst[i, CST_AXIS_P + m]
+                    ao += R_WL[P, r, m] * cst[i, CST_P_PF + m]
                 z[r] = az
                 o[r] = ao
             S[0, k] = z[0]
@@ -293,16 +165,16 @@ def _kinematics_fill(topo, cst, x, R_WL, p_WL, S, p_WCm, I_Wo):
         for r in range(3):
             acc = p_WL[i, r]
             for m in range(3):
-                acc += R_WL[i, r, m] * cst[i, _COM + m]
+                acc += R_WL[i, r, m] * cst[i, CST_COM + m]
             p_WCm[i, r] = acc
         # Spatial inertia about Wo (Eqs 58-59 at Wo): [[I_Wcm + m [c]x [c]x^T, m [c]x],
         # [m [c]x^T, m 1]], I_Wcm = R I_Lcm R^T, c = p_WCm.
-        mass = cst[i, _MASS]
+        mass = cst[i, CST_MASS]
         for r in range(3):
             for cc in range(3):
                 acc = 0.0
                 for m in range(3):
-                    acc += R_WL[i, r, m] * cst[i, _ICM + 3 * m + cc]
+                    acc += R_WL[i, r, m] * cst[i, CST_ICM + 3 * m + cc]
                 I_R[r, cc] = acc
         c0, c1, c2 = p_WCm[i, 0], p_WCm[i, 1], p_WCm[i, 2]
         cc2 = c0 * c0 + c1 * c1 + c2 * c2

@@ -23,12 +23,11 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from biped_drake.model import dynamics
-from biped_drake.model.dynamics import GRAVITY_W, Kinematics, Tree
+from biped_drake.model.dynamics import GRAVITY_W, Kinematics
+from biped_drake.model.tree import tree_from_plant
 from biped_drake.rotation import quaternion_from_rotation, rotation_from_quaternion
 
 _log = logging.getLogger(__name__)
-
-_SUPPORTED_JOINTS = ("revolute", "weld")
 
 
 @dataclass(frozen=True)
@@ -119,134 +118,18 @@ class RobotModel:
         return cls(plant, scene_graph, str(path))
 
     def _extract(self, scene_graph: SceneGraph) -> None:
-        plant = self.plant
-        src = self._source
-        bases = list(plant.GetFloatingBaseBodies())
-        if len(bases) != 1:
-            raise ValueError(
-                f"{src}: a single floating tree is required, found {len(bases)} floating bodies"
-            )
-        base = plant.get_body(bases[0])
-        children: dict[int, list] = {}
-        self._floating = None
-        for ji in plant.GetJointIndices():
-            joint = plant.get_joint(ji)
-            if joint.parent_body().index() == plant.world_body().index():
-                if joint.child_body().index() == base.index() and joint.num_velocities() == 6:
-                    self._floating = joint
-                    continue
-                raise ValueError(f"{src}: joint {joint.name()!r} attaches a body to the world")
-            if joint.type_name() not in _SUPPORTED_JOINTS:
-                raise ValueError(
-                    f"{src}: unsupported joint type {joint.type_name()!r} of joint "
-                    f"{joint.name()!r} (only revolute and fixed joints)"
-                )
-            children.setdefault(int(joint.parent_body().index()), []).append(joint)
-        if self._floating is None:
-            raise ValueError(f"{src}: no floating base joint found")
-
-        # Links in DFS preorder, children in joint-index order (the paper's Fig. 4 / Table 1
-        # numbering); revolute joints in joint-index order define theta.
-        revolute = [
-            plant.get_joint(ji)
-            for ji in plant.GetJointIndices()
-            if plant.get_joint(ji).type_name() == "revolute"
-        ]
-        self.joint_names = [j.name() for j in revolute]
-        N = len(revolute)
-        theta_of_joint = {int(j.index()): k for k, j in enumerate(revolute)}
-
-        order = []  # (body, joint or None, parent link)
-        stack = [(base, None, -1)]
-        while stack:
-            body, joint, parent = stack.pop()
-            me = len(order)
-            order.append((body, joint, parent))
-            for child_joint in reversed(children.get(int(body.index()), [])):
-                stack.append((child_joint.child_body(), child_joint, me))
-        L = len(order)
-        self.link_names = [b.name() for b, _, _ in order]
-        self._link_of_body = {int(b.index()): i for i, (b, _, _) in enumerate(order)}
-
-        parent = np.array([p for _, _, p in order], dtype=int)
-        q_index = np.full(L, N, dtype=int)
-        col = np.full(L, -1, dtype=int)
-        R_PF = np.tile(np.eye(3), (L, 1, 1))
-        p_PF = np.zeros((L, 3))
-        R_MC = np.tile(np.eye(3), (L, 1, 1))
-        p_MC = np.zeros((L, 3))
-        axis_F = np.tile([0.0, 0.0, 1.0], (L, 1))
-        mass = np.zeros(L)
-        com_L = np.zeros((L, 3))
-        I_Lcm = np.zeros((L, 3, 3))
-        damping = np.zeros(N)
-        self.joint_lower = np.zeros(N)
-        self.joint_upper = np.zeros(N)
-        self.joint_effort = np.zeros(N)
-        self._theta_link = np.zeros(N, dtype=int)
-        for i, (body, joint, _) in enumerate(order):
-            M = body.default_spatial_inertia()
-            m = float(M.get_mass())
-            if not np.isfinite(m) or m <= 0.0:
-                raise ValueError(f"{src}: link {body.name()!r} has non-positive mass {m}")
-            p_Lcm = np.array(M.get_com())
-            I_cm = M.Shift(p_Lcm).CalcRotationalInertia().CopyToFullMatrix3()
-            eig = np.linalg.eigvalsh(I_cm)
-            if not np.all(np.isfinite(eig)) or eig.min() <= 0.0:
-                raise ValueError(
-                    f"{src}: link {body.name()!r} has a non-positive-definite inertia "
-                    f"(principal moments {eig.tolist()})"
-                )
-            mass[i], com_L[i], I_Lcm[i] = m, p_Lcm, I_cm
-            if joint is None:
-                continue
-            X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
-            X_CM = joint.frame_on_child().GetFixedPoseInBodyFrame()
-            X_MC = X_CM.inverse()
-            R_PF[i], p_PF[i] = X_PF.rotation().matrix(), X_PF.translation()
-            R_MC[i], p_MC[i] = X_MC.rotation().matrix(), X_MC.translation()
-            if joint.type_name() == "revolute":
-                k = theta_of_joint[int(joint.index())]
-                q_index[i] = k
-                col[i] = 6 + k
-                axis_F[i] = np.asarray(joint.revolute_axis())
-                damping[k] = float(joint.default_damping())
-                self.joint_lower[k] = float(joint.position_lower_limits()[0])
-                self.joint_upper[k] = float(joint.position_upper_limits()[0])
-                self._theta_link[k] = i
-
-        nv = 6 + N
-        mask = np.zeros((L, nv))
-        mask[:, :6] = 1.0
-        for i in range(1, L):
-            a = i
-            while a > 0:
-                if col[a] >= 0:
-                    mask[i, col[a]] = 1.0
-                a = parent[a]
-        depth = np.zeros(L, dtype=int)
-        for i in range(1, L):
-            depth[i] = depth[parent[i]] + 1
-        levels = tuple(np.nonzero(depth == d)[0] for d in range(1, depth.max() + 1 if L > 1 else 1))
-        self.tree = Tree(
-            parent=parent,
-            q_index=q_index,
-            col=col,
-            R_PF=R_PF,
-            p_PF=p_PF,
-            R_MC=R_MC,
-            p_MC=p_MC,
-            axis_F=axis_F,
-            mass=mass,
-            com_L=com_L,
-            I_Lcm=I_Lcm,
-            damping=damping,
-            levels=levels,
-            mask=mask,
-            col_link=self._theta_link.copy(),
-        )
-        self._drake_maps(revolute)
-        self._extract_contacts(scene_graph, order)
+        """Read the tree, the Drake index maps and the contact points from the plant."""
+        parsed = tree_from_plant(self.plant, self._source)
+        self.tree = parsed.tree
+        self._floating = parsed.floating
+        self.joint_names = parsed.joint_names
+        self.link_names = parsed.link_names
+        self.joint_lower, self.joint_upper = parsed.joint_lower, parsed.joint_upper
+        self.joint_effort = np.zeros(len(parsed.revolute))
+        self._theta_link = parsed.tree.col_link.copy()
+        self._link_of_body = {int(b.index()): i for i, (b, _, _) in enumerate(parsed.order)}
+        self._drake_maps(parsed.revolute)
+        self._extract_contacts(scene_graph, parsed.order)
 
     def _drake_maps(self, revolute) -> None:
         """Index maps between the paper's and MultibodyPlant's q and v."""
