@@ -95,6 +95,7 @@ class Kinematics:
 
 
 # ---------------------------------------------------------------------------- kernels
+# One long kernel, clearer whole: the forward pass fills six arrays in one loop over the links.
 @kernel
 def _kinematics_fill(topo, cst, x, R_WL, p_WL, S, p_WCm, I_Wo):
     """Fill the link poses, S (zeroed here), link COMs and spatial inertias at x."""

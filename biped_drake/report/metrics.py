@@ -286,6 +286,44 @@ def fall_signals(L) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     return np.asarray(tilt, float), np.asarray(height, float), np.asarray(clearance, float), nominal
 
 
+def _gait_metrics(t, s) -> dict:
+    """Return the steps, touchdowns, step periods and double supports of a support log.
+
+    Gait events count from the first lift-off (support 1 or 2): the initial landing on the
+    ground and the standing double support before walking are not steps.
+    """
+    m: dict = {}
+    single = np.flatnonzero((s == RIGHT) | (s == LEFT))
+    start = int(single[0]) if single.size else t.size
+    idx, foot = touchdowns(s)
+    keep = idx > start
+    idx, foot = idx[keep], foot[keep]
+    td = t[idx]
+    m["steps"] = int(idx.size)
+    m["touchdown_times"] = td.tolist()
+    m["touchdown_feet"] = ["right" if f == RIGHT else "left" for f in foot]
+    for k, v in _stats(np.diff(td)).items():
+        m[f"step_period_{k}"] = v
+    ds = [t[b] - t[a] for a, b in runs(s == DOUBLE) if a > start and b < t.size]
+    m["double_support_mean"] = float(np.mean(ds)) if ds else None
+    m["double_support_phases"] = len(ds)
+    return m
+
+
+def _fall_metrics(L) -> dict:
+    """Return fell, fall_time, max_tilt_deg, min_com_height, nominal_com_height of a log."""
+    tilt, height, clearance, nominal = fall_signals(L)
+    fallen = fall_mask(tilt, height, clearance, nominal)
+    fell = bool(np.any(fallen))
+    return {
+        "fell": fell,
+        "fall_time": float(L["t"][np.argmax(fallen)]) if fell else None,
+        "max_tilt_deg": float(tilt.max()),
+        "min_com_height": float(height.min()),
+        "nominal_com_height": nominal,
+    }
+
+
 def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0, size=SOLE_SIZE):
     """Return a dict of the run's metrics (SI units; see the module and key names).
 
@@ -324,22 +362,7 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     span = float(t[-1] - t[i0])
     m["mean_speed"] = float((com[-1, 0] - com[i0, 0]) / span) if span > 0.0 else None
 
-    # Gait events count from the first lift-off (support 1 or 2): the initial landing on
-    # the ground and the standing double support before walking are not steps.
-    single = np.flatnonzero((s == RIGHT) | (s == LEFT))
-    start = int(single[0]) if single.size else t.size
-    idx, foot = touchdowns(s)
-    keep = idx > start
-    idx, foot = idx[keep], foot[keep]
-    td = t[idx]
-    m["steps"] = int(idx.size)
-    m["touchdown_times"] = td.tolist()
-    m["touchdown_feet"] = ["right" if f == RIGHT else "left" for f in foot]
-    for k, v in _stats(np.diff(td)).items():
-        m[f"step_period_{k}"] = v
-    ds = [t[b] - t[a] for a, b in runs(s == DOUBLE) if a > start and b < t.size]
-    m["double_support_mean"] = float(np.mean(ds)) if ds else None
-    m["double_support_phases"] = len(ds)
+    m.update(_gait_metrics(t, s))
 
     margins = zmp_margins(L, size)
     has = ~np.isnan(margins)
@@ -352,13 +375,7 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     m["com_rms_error_y"] = float(np.sqrt(np.mean(e[:, 1] ** 2)))
     m["lateral_drift"] = float(np.mean(com[win, 1]) - com[0, 1])
 
-    tilt, height, clearance, nominal = fall_signals(L)
-    fallen = fall_mask(tilt, height, clearance, nominal)
-    m["fell"] = bool(np.any(fallen))
-    m["fall_time"] = float(t[np.argmax(fallen)]) if m["fell"] else None
-    m["max_tilt_deg"] = float(tilt.max())
-    m["min_com_height"] = float(height.min())
-    m["nominal_com_height"] = nominal
+    m.update(_fall_metrics(L))
     dyn = L.get("dynamics_error")
     if dyn is not None and dyn.ndim == 2 and dyn.shape[1] == 4:
         # the DynamicsVerifier's worst relative errors of H and b vs MultibodyPlant

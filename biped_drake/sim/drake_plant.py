@@ -294,6 +294,19 @@ def _restitution(restitution) -> float:
     return e
 
 
+def _terrain_boxes(terrain, extent):
+    """Return (terrain (default Flat), its boxes over extent); raise naming a bad terrain."""
+    terrain = Flat() if terrain is None else terrain
+    if not isinstance(terrain, Terrain):
+        raise TypeError(f"terrain must be a biped_drake.model.terrain.Terrain, got {terrain!r}")
+    try:
+        return terrain, terrain.boxes(extent)
+    except NotImplementedError:
+        raise ValueError(
+            f"terrain {terrain!r} has no boxes(): DrakePlant needs them as collision geometry"
+        ) from None
+
+
 def _reference_mass(robot, path: Path) -> float:
     """Return the load [kg] of one sole corner: the mass over the lowest points at neutral."""
     p0 = robot.contact_points_W(robot.kinematics(robot.neutral_configuration()))
@@ -514,15 +527,7 @@ class DrakePlant(Diagram):
         g = np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise ValueError(f"gravity must be a finite 3-vector [m/s^2], got {gravity!r}")
-        terrain = Flat() if terrain is None else terrain
-        if not isinstance(terrain, Terrain):
-            raise TypeError(f"terrain must be a biped_drake.model.terrain.Terrain, got {terrain!r}")
-        try:
-            ground_boxes = terrain.boxes(terrain_extent)
-        except NotImplementedError:
-            raise ValueError(
-                f"terrain {terrain!r} has no boxes(): DrakePlant needs them as collision geometry"
-            ) from None
+        terrain, ground_boxes = _terrain_boxes(terrain, terrain_extent)
         k = _positive("point_stiffness", point_stiffness, "N/m")
         r = _positive("sphere_radius", sphere_radius, "m")
         beta = _positive("near_rigid_threshold", near_rigid_threshold, "-", allow_zero=True)

@@ -240,6 +240,53 @@ def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
+def _write_meta(out, meta, sweep, todo_all, earlier, remaining, counts, wall, interrupted, error):
+    """Complete and write sweep.json (totals, runs, history) at the end of a sweep."""
+    meta.update(
+        finished=_now(),
+        interrupted=interrupted,
+        workers=sweep.workers,
+        totals={
+            "runs": len(todo_all),
+            "done": sweep.done,
+            "skipped": len(earlier),
+            "remaining": len(remaining),
+            "outcomes": dict(sorted(counts.items())),
+            "wall_time": round(wall, 3),
+        },
+        runs=[{"id": rid, "params": params} for rid, params in todo_all],
+    )
+    if error is not None:
+        meta["error"] = format_reason(error)
+    meta["history"] = _history(out / "sweep.json")
+    write_sweep_json(out / "sweep.json", meta)
+
+
+def _execute(sweep, todo, fn, where, meta) -> None:
+    """Run the todo runs: in this process (workers == 0), on the given session, or on a
+    cluster opened here (where = (workers, scheduler, retries, connect_timeout, session))."""
+    workers, scheduler, retries, connect_timeout, session = where
+    if not todo:
+        return
+    if workers == 0:
+        meta.update(cluster="in-process", scheduler="local")
+        sweep.run_here(fn)
+        return
+    from biped_drake.sweep.cluster import open_client
+
+    with contextlib.ExitStack() as stack:
+        if session is None:
+            session = stack.enter_context(open_client(workers, scheduler, retries, connect_timeout))
+        client, info = session
+        meta.update(cluster=info.kind, scheduler=info.address)
+        sweep.workers = _count_workers(client, workers or 0)
+        sweep.progress.note(
+            f"{len(todo)} runs on {sweep.workers} workers ({info.kind} {info.address}), "
+            f"results in {sweep.table.path.parent}"
+        )
+        sweep.run_on_dask(client, fn, retries)
+
+
 def run_sweep(
     runs: Sequence[Mapping] | Mapping[str, Mapping],
     fn: RunFn,
@@ -296,25 +343,7 @@ def run_sweep(
     if earlier:
         show.note(f"{len(earlier)} of {len(todo_all)} runs already in {table.path}, skipped")
     try:
-        if todo and workers == 0:
-            meta.update(cluster="in-process", scheduler="local")
-            sweep.run_here(fn)
-        elif todo:
-            from biped_drake.sweep.cluster import open_client
-
-            with contextlib.ExitStack() as stack:
-                if session is None:
-                    session = stack.enter_context(
-                        open_client(workers, scheduler, retries, connect_timeout)
-                    )
-                client, info = session
-                meta.update(cluster=info.kind, scheduler=info.address)
-                sweep.workers = _count_workers(client, workers or 0)
-                show.note(
-                    f"{len(todo)} runs on {sweep.workers} workers ({info.kind} {info.address}), "
-                    f"results in {out}"
-                )
-                sweep.run_on_dask(client, fn, retries)
+        _execute(sweep, todo, fn, (workers, scheduler, retries, connect_timeout, session), meta)
     except KeyboardInterrupt:
         interrupted = True
     except BaseException as exc:
@@ -323,28 +352,12 @@ def run_sweep(
     finally:
         show.close()
         wall = time.monotonic() - start
-        columns = table.columns
         rows = [sweep.rows.get(rid) or earlier.get(rid) for rid, _ in todo_all]
-        rows = [{c: row.get(c) for c in columns} for row in rows if row is not None]
+        rows = [{c: row.get(c) for c in table.columns} for row in rows if row is not None]
         remaining = [rid for rid, _ in todo if rid not in sweep.rows]
-        meta.update(
-            finished=_now(),
-            interrupted=interrupted,
-            workers=sweep.workers,
-            totals={
-                "runs": len(todo_all),
-                "done": sweep.done,
-                "skipped": len(earlier),
-                "remaining": len(remaining),
-                "outcomes": dict(sorted(counts.items())),
-                "wall_time": round(wall, 3),
-            },
-            runs=[{"id": rid, "params": params} for rid, params in todo_all],
+        _write_meta(
+            out, meta, sweep, todo_all, earlier, remaining, counts, wall, interrupted, error
         )
-        if error is not None:
-            meta["error"] = format_reason(error)
-        meta["history"] = _history(out / "sweep.json")
-        write_sweep_json(out / "sweep.json", meta)
     if interrupted:
         show.note(f"interrupted: {sweep.done} runs saved, {len(remaining)} left for a rerun")
     elif todo:
