@@ -180,7 +180,22 @@ class FootstepPlanner(LeafSystem):
         self.num_decisions += 1
 
 
-class PostureController(LeafSystem):
+class _UpperLayer(LeafSystem):
+    """A controller LeafSystem whose `_update` runs on the ticks it is due (control ticks and
+    the tick before each support change: `TickPhases.due`), from a per-tick event."""
+
+    def _declare_ticks(self, schedule: GaitSchedule, control_ticks: int) -> None:
+        self.control_ticks = int(control_ticks)
+        self._ticks = TickPhases(schedule)
+        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._on_tick)
+
+    def _on_tick(self, context, discrete_state):
+        ticks = self._ticks
+        if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
+            self._update(context, discrete_state)
+
+
+class PostureController(_UpperLayer):
     """COM/attitude feedback (Eq 16) distributed to the feet by the QP (Eqs 22-36)."""
 
     def __init__(
@@ -207,7 +222,6 @@ class PostureController(LeafSystem):
         self.gravity = np.asarray(gravity, float)
         self.mass = robot.total_mass
         self.rs = RobotState(robot)
-        self.control_ticks = int(control_ticks)
         self.state_port = self.DeclareVectorInputPort(
             "state", robot.num_positions + robot.num_velocities
         )
@@ -217,16 +231,10 @@ class PostureController(LeafSystem):
         self._wrench = self.DeclareDiscreteState(BasicVector(w0))
         self._target = self.DeclareDiscreteState(BasicVector(np.zeros(9)))
         # Every tick; acts when due (control ticks and the ticks before a support change).
-        self._ticks = TickPhases(schedule)
-        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._on_tick)
+        self._declare_ticks(schedule, control_ticks)
         self.DeclareStateOutputPort("foot_wrench_ref", self._wrench)
         self.DeclareStateOutputPort("com_target", self._target)
         self._eye = np.eye(3)
-
-    def _on_tick(self, context, discrete_state):
-        ticks = self._ticks
-        if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
-            self._update(context, discrete_state)
 
     def _update(self, context, discrete_state):
         """COM/attitude feedback (Eq 16) -> foot-wrench QP (Eqs 22-36) for tick n + 1."""
@@ -254,7 +262,7 @@ class PostureController(LeafSystem):
         discrete_state.get_mutable_vector(1).SetFromVector(np.concatenate([p_ref, v_ref, a_ref]))
 
 
-class LegController(LeafSystem):
+class LegController(_UpperLayer):
     """Hybrid position/force control of the legs; joint servo of the upper body."""
 
     def __init__(
@@ -275,7 +283,6 @@ class LegController(LeafSystem):
         self.N = robot.num_joints
         self.swing_height = float(swing_height)
         self.kp, self.kd = float(kp_joint), float(kd_joint)
-        self.control_ticks = int(control_ticks)
         self.wbc = WholeBodyForceControl(robot, legs, gravity)
         self.effort = np.where(np.isfinite(robot.joint_effort), robot.joint_effort, np.inf)
         self.state_port = self.DeclareVectorInputPort(
@@ -291,7 +298,7 @@ class LegController(LeafSystem):
             BasicVector(np.r_[theta_rest, np.zeros(2 * self.N), 0.0])
         )
         # Every tick; acts when due (control ticks and the ticks before a support change).
-        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._on_tick)
+        self._declare_ticks(schedule, control_ticks)
         self.DeclareStateOutputPort("joint_ref", self._ref)
         self.DeclareVectorOutputPort(
             "joint_torque", self.N, self._calc_torque,
@@ -300,15 +307,9 @@ class LegController(LeafSystem):
         )  # fmt: skip
         self.num_saturated = 0
         self.max_ik_error = 0.0
-        self._ticks = TickPhases(schedule)
         self._nx, self._nv = robot.num_positions, robot.num_velocities
         self._qdd = np.empty(self.N)
         self._eye = np.eye(3)
-
-    def _on_tick(self, context, discrete_state):
-        ticks = self._ticks
-        if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
-            self._update(context, discrete_state)
 
     def _update(self, context, discrete_state):
         """Swing-foot reference (Eqs 43-44) -> Newton IK -> joint references."""
