@@ -1,4 +1,7 @@
-"""Shared fixtures: the shipped robot models (parsed once per test module) and seeded states."""
+"""Shared fixtures: the shipped robot models (parsed once per test module), seeded states, and
+`require_tool` for tests that need a program CI installs."""
+
+import os
 
 import numpy as np
 import pytest
@@ -31,3 +34,14 @@ def random_state(robot, rng):
     x = robot.neutral_configuration(p_B=rng.normal(size=3), theta=rng.uniform(-0.6, 0.6, 20))
     x[3:12] = rotation_exp(rng.normal(size=3) * 0.5).ravel()
     return x, rng.normal(size=robot.num_velocities)
+
+
+def require_tool(found, what: str) -> None:
+    """Skip the calling test when `what` (a program .ci/run installs) is missing, with the
+    reason; but fail it when the environment variable CI is "true": CI installs the tool, so
+    there a missing tool is a broken environment, not a test to skip."""
+    if found:
+        return
+    if os.environ.get("CI") == "true":
+        pytest.fail(f"{what} is not installed, but CI=true (.ci/run installs it): cannot test")
+    pytest.skip(f"{what} not installed (.ci/run installs it; with CI=true this test fails)")

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_tool
+from PIL import Image
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -24,8 +26,6 @@ from biped_drake.model.robot import RobotModel
 from biped_drake.model.terrain import Flat
 from biped_drake.sim.impulse_plant import ImpulsePlant
 from biped_drake.viz.meshcat import add_visualization, draw_terrain, make_meshcat
-
-Image = pytest.importorskip("PIL.Image", reason="Pillow (a matplotlib dependency) is needed")
 
 h = 2.0**-10  # [s] plant step
 WINDOW = (1024, 768)  # [px]
@@ -46,9 +46,13 @@ def find_chromium() -> str | None:
 
 
 CHROMIUM = find_chromium()
-pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="chromium not installed (.ci/run installs Debian's chromium)"
-)
+
+
+@pytest.fixture(autouse=True)
+def chromium():
+    """Every test here needs Chromium: skipped without it, but failed under CI (CI=true)."""
+    require_tool(CHROMIUM, "chromium (Debian's, .ci/run installs it)")
+    return CHROMIUM
 
 
 class _Recorder(socketserver.BaseRequestHandler):

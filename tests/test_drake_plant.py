@@ -78,10 +78,10 @@ def simulate(plant, x0, v0, T, torque=None, pd=None):
         D[:, 18 + N :] = -np.diag(kd)
         ctrl = builder.AddSystem(AffineSystem(D=D, y0=kp * np.asarray(theta_ref)))
         builder.Connect(plant.GetOutputPort("state"), ctrl.get_input_port())
-        builder.Connect(ctrl.get_output_port(), plant.get_input_port())
+        builder.Connect(ctrl.get_output_port(), plant.GetInputPort("joint_torque"))
     elif torque is not None:
         src = builder.AddSystem(ConstantVectorSource(np.asarray(torque, dtype=float)))
-        builder.Connect(src.get_output_port(), plant.get_input_port())
+        builder.Connect(src.get_output_port(), plant.GetInputPort("joint_torque"))
     logs = {}
     for name in ("state", "foot_wrenches", "contact_impulses"):
         port = plant.GetOutputPort(name)
@@ -102,12 +102,14 @@ def simulate(plant, x0, v0, T, torque=None, pd=None):
 # ---------------------------------------------------------------------- interface
 @pytest.mark.parametrize("model", ["biped20.urdf", "box.urdf"])
 def test_ports_match_impulse_plant(model):
-    """Input and the first four outputs have ImpulsePlant's names, sizes and order."""
+    """The inputs and the first four outputs have ImpulsePlant's names, sizes and order."""
     robot = RobotModel.from_file(model_path(model))
     drake, impulse = DrakePlant(robot, time_step=h), ImpulsePlant(robot, time_step=h)
-    assert drake.num_input_ports() == impulse.num_input_ports() == 1
-    assert drake.get_input_port().get_name() == impulse.get_input_port().get_name()
-    assert drake.get_input_port().size() == impulse.get_input_port().size()
+    assert drake.num_input_ports() == impulse.num_input_ports() >= 1
+    for i in range(impulse.num_input_ports()):
+        a, b = drake.get_input_port(i), impulse.get_input_port(i)
+        assert (a.get_name(), a.size()) == (b.get_name(), b.size())
+    assert drake.get_input_port(0).get_name() == "joint_torque"
     for o in range(impulse.num_output_ports()):
         a, b = drake.get_output_port(o), impulse.get_output_port(o)
         assert (a.get_name(), a.size()) == (b.get_name(), b.size())
@@ -118,9 +120,10 @@ def test_no_direct_feedthrough(biped):
     """No output depends on joint_torque directly (sampled plant outputs; state -> adapter)."""
     plant = DrakePlant(biped, time_step=h)
     state = plant.GetOutputPort("state").get_index()
-    assert not plant.HasDirectFeedthrough(plant.get_input_port().get_index(), state)
-    for o in range(plant.num_output_ports()):
-        assert not plant.HasDirectFeedthrough(0, o), plant.get_output_port(o).get_name()
+    assert not plant.HasDirectFeedthrough(plant.GetInputPort("joint_torque").get_index(), state)
+    for i in range(plant.num_input_ports()):
+        for o in range(plant.num_output_ports()):
+            assert not plant.HasDirectFeedthrough(i, o), plant.get_output_port(o).get_name()
     assert not plant.HasAnyDirectFeedthrough()
 
 
@@ -238,17 +241,28 @@ def test_plastic_drop_bounce_is_bounded(box):
     assert 0.0 < apex <= math.exp(-4.0) * drop  # measured 1.2 mm of 1.8 mm
 
 
-def test_restitution_raises_the_bounce(box):
-    """A higher restitution e (a shorter relaxation time) bounces higher, never above the drop."""
+# The rebound speed ratio sqrt(apex / drop) of the box dropped 0.1 m at h = 2^-10 s for
+# restitution e = 0, 0.5, 1, as the README documents it ("Impulse contact vs. Drake's SAP",
+# measured by diagrams/compare_plants.py).
+SAP_REBOUND = {0.0: 0.11, 0.5: 0.18, 1.0: 0.21}
+
+
+def test_restitution_raises_the_rebound_ratio_as_documented(box):
+    """SAP's restitution (a relaxation time) is no coefficient: the rebound speed ratio rises
+    with e, monotone, to the documented 0.11 / 0.18 / 0.21 for e = 0 / 0.5 / 1 (+-0.005)."""
     drop = 0.1
-    apex = []
-    for e in (0.0, 0.5, 1.0):
+    ratio = {}
+    for e in SAP_REBOUND:
         plant = DrakePlant(box, time_step=h, restitution=e)
         t, x, _, _, _ = simulate(plant, standing_x0(box, drop), np.zeros(6), 0.45)
         z = x[:, 2] - HALF_HEIGHT
-        k0 = int(np.argmin(z[: int(0.3 / h)]))
-        apex.append(z[k0:].max())
-    assert apex[0] < apex[1] < apex[2] < drop
+        k0 = int(np.argmin(z[t < 0.3]))
+        ratio[e] = math.sqrt(max(z[k0:].max(), 0.0) / drop)
+    # measured 0.1090, 0.1782, 0.2104 (as compare_plants.py's); the band +-0.005 is the
+    # README's rounding to two digits
+    for e, documented in SAP_REBOUND.items():
+        assert abs(ratio[e] - documented) <= 5e-3, (e, ratio[e])
+    assert ratio[0.0] < ratio[0.5] < ratio[1.0] < 0.5  # monotone, and far below e = 1
 
 
 def test_biped_pd_hold_settles_and_feet_carry_weight(biped):
@@ -314,7 +328,7 @@ def test_foot_wrenches_are_sums_of_point_forces(biped):
     builder.AddSystem(plant)
     ctrl = builder.AddSystem(AffineSystem(D=D, y0=kp * theta))  # PD hold at theta
     builder.Connect(plant.GetOutputPort("state"), ctrl.get_input_port())
-    builder.Connect(ctrl.get_output_port(), plant.get_input_port())
+    builder.Connect(ctrl.get_output_port(), plant.GetInputPort("joint_torque"))
     sim = Simulator(builder.Build())
     context = sim.get_mutable_context()
     pc = plant.GetMyMutableContextFromRoot(context)

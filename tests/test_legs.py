@@ -3,6 +3,9 @@
 import numpy as np
 import pytest
 from conftest import random_state, rotation_exp
+from drake_reference import DrakeReference
+from pydrake.math import RotationMatrix
+from scipy.optimize import least_squares
 
 from biped_drake.gait import LEFT, RIGHT
 from biped_drake.model.legs import (
@@ -71,21 +74,28 @@ def test_leg_ik_reaches_target(robot, legs):
         assert set(moved) <= set(12 + legs[RIGHT].joints)
 
 
-def reference_leg_ik(robot, x, leg, R_des, p_des, tol, max_iter):
-    """The Newton IK on full-body kinematics and least squares (the reference algorithm)."""
-    x = np.array(x, dtype=float)
-    err = np.inf
-    for it in range(max_iter + 1):
-        kin = robot.kinematics(x)
-        R_WS, p_WS = robot.foot_pose(kin, leg.foot)
-        e = np.concatenate([rotation_log(R_des @ R_WS.T), p_des - p_WS])
-        err = float(np.abs(e).max())
-        if err < tol or it == max_iter:
-            return x, it, err
-        J = foot_jacobian(robot, kin, leg.foot)[:, leg.cols]
-        step = np.linalg.lstsq(J, e, rcond=None)[0]
-        x[12 + leg.joints] += min(1.0, 0.5 / max(np.abs(step).max(), 1e-300)) * step
-    return x, max_iter, err
+def drake_pose_error(robot, x, leg, R_des, p_des):
+    """Return the sole's pose error [angle-axis of R_des R_WS^T; p_des - p_WS] (6,) [rad, m]
+    at configuration x, from Drake's kinematics (DrakeReference) and Drake's AngleAxis."""
+    R, p = DrakeReference(robot, x).sole_pose(leg.foot)
+    aa = RotationMatrix(R_des @ R.T).ToAngleAxis()
+    return np.r_[aa.angle() * aa.axis(), p_des - p]
+
+
+def reference_leg_ik(robot, x, leg, R_des, p_des):
+    """Return x with the leg's joints solving the sole pose by a generic solver: SciPy's
+    Levenberg-Marquardt (finite-difference Jacobian) on Drake's pose error, from x."""
+
+    def residual(theta):
+        x2 = x.copy()
+        x2[12 + leg.joints] = theta
+        return drake_pose_error(robot, x2, leg, R_des, p_des)
+
+    sol = least_squares(residual, x[12 + leg.joints], method="lm", xtol=1e-15, ftol=1e-15,
+                        gtol=1e-15)  # fmt: skip
+    out = x.copy()
+    out[12 + leg.joints] = sol.x
+    return out
 
 
 def test_leg_chain_matches_full_body_kinematics(robot, legs):
@@ -101,21 +111,27 @@ def test_leg_chain_matches_full_body_kinematics(robot, legs):
             assert np.allclose(J, foot_jacobian(robot, kin, leg.foot)[:, leg.cols], atol=1e-12)
 
 
-def test_leg_ik_matches_full_body_newton(robot, legs):
-    """The chain IK takes the reference Newton iterates: same iteration count, same angles
-    (1e-12: both converge to 1e-10 along iterates equal to rounding)."""
+def test_leg_ik_matches_a_generic_solver_on_drake_kinematics(robot, legs):
+    """The chain IK reaches the pose Drake's kinematics say it reaches (1e-10), in few
+    iterations, and the same joint angles as SciPy's least squares from the same start."""
     rng = np.random.default_rng(11)
     for side, leg in legs.items():
         x = robot.neutral_configuration(p_B=[0, 0, 0.42], theta=rng.uniform(-0.2, 0.2, 20))
         x[12 + leg.joints] = [0.1, 0.05, -0.5, 0.9, -0.4, -0.05]
-        for _ in range(10):
+        for _ in range(4):
             y = 0.06 if side == LEFT else -0.06
             target = np.array([0.05, y, 0.04]) + rng.normal(size=3) * [0.03, 0.03, 0.01]
             R_des = rotation_exp(rng.normal(size=3) * 0.1)
             x_new, it, err = solve_leg_ik(robot, x, leg, R_des, target, tol=1e-10)
-            x_ref, it_ref, err_ref = reference_leg_ik(robot, x, leg, R_des, target, 1e-10, 30)
-            assert it == it_ref and err < 1e-10 and err_ref < 1e-10
-            assert np.abs(x_new - x_ref).max() < 1e-12
+            assert err < 1e-10 and it < 10  # Newton: quadratic convergence from ~0.1 off
+            # Drake's pose error at the IK's angles: the IK tolerance plus rounding
+            assert np.abs(drake_pose_error(robot, x_new, leg, R_des, target)).max() < 1e-10
+            x_ref = reference_leg_ik(robot, x, leg, R_des, target)
+            assert np.abs(drake_pose_error(robot, x_ref, leg, R_des, target)).max() < 1e-10
+            # the same solution branch: both tolerances 1e-10 through a leg Jacobian of
+            # condition ~100 (a knee bent the other way would differ by ~1 rad)
+            assert np.abs(x_new - x_ref).max() < 1e-8
+            assert set(np.nonzero(x_new != x)[0]) <= set(12 + leg.joints)
 
 
 def test_leg_ik_singular_start_falls_back_to_least_squares(robot, legs, monkeypatch):

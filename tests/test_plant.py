@@ -45,10 +45,10 @@ def simulate(plant, x0, v0, T, torque=None, pd=None):
         D[:, 18 + N :] = -kd * np.eye(N)
         ctrl = builder.AddSystem(AffineSystem(D=D, y0=kp * np.asarray(theta_ref)))
         builder.Connect(plant.GetOutputPort("state"), ctrl.get_input_port())
-        builder.Connect(ctrl.get_output_port(), plant.get_input_port())
+        builder.Connect(ctrl.get_output_port(), plant.GetInputPort("joint_torque"))
     elif torque is not None:
         src = builder.AddSystem(ConstantVectorSource(np.asarray(torque, dtype=float)))
-        builder.Connect(src.get_output_port(), plant.get_input_port())
+        builder.Connect(src.get_output_port(), plant.GetInputPort("joint_torque"))
     logs = {}
     for name in ("state", "contact_impulses", "contact_active"):
         port = plant.GetOutputPort(name)
@@ -115,8 +115,8 @@ def test_plastic_drop_box_comes_to_rest(box):
 
 
 def _first_apex(t, z):
-    """Height of the first maximum of z after its first minimum (the bounce)."""
-    k0 = int(np.argmin(z[: int(0.3 / h)]))
+    """Height of the first maximum of z after its first minimum before 0.3 s (the bounce)."""
+    k0 = int(np.argmin(z[t < 0.3]))
     return float(z[k0:].max())
 
 
@@ -132,17 +132,25 @@ def test_elastic_bounce_returns_to_drop_height(box):
 
 
 def test_half_restitution_gives_quarter_height_first_order_in_h(box):
-    """lambda = 0.5: apex -> lambda^2 drop, error below 2 h V and halving with h (first order)."""
+    """lambda = 0.5: apex -> lambda^2 drop with an error first order in h: between 0.5 and
+    1.5 h V at h = 2^-10 ... 2^-14 s, and log|error| against log h of slope 1 (+-0.2)."""
     drop, lam = 0.1, 0.5
     V = math.sqrt(2 * G * drop)
+    steps = h * 2.0 ** -np.arange(5)
     errors = []
-    for step in (h, h / 2):
+    for step in steps:
         plant = ImpulsePlant(box, time_step=step, restitution=lam)
         t, x, _, _, _ = simulate_with_step(plant, standing_x0(box, drop), 0.4, step)
-        apex = _first_apex(t, x[:, 2] - HALF_HEIGHT)
-        errors.append(abs(apex - lam * lam * drop))
-        assert errors[-1] <= 2 * step * V  # the impact resolves within two steps of approach
-    assert 1.5 < errors[0] / errors[1] < 3.0  # first order in h (measured ratio ~2.5)
+        errors.append(_first_apex(t, x[:, 2] - HALF_HEIGHT) - lam * lam * drop)
+    # The impact resolves within two steps of approach (Eq 45 moves positions with the
+    # pre-impulse velocity), a loss of c h V of rebound height with c set by where in its
+    # step the impact falls: measured c = 0.84, 0.68, 1.12, 1.23, 0.72, always short.
+    c = -np.array(errors) / (steps * V)
+    assert np.all((0.5 < c) & (c < 1.5)), c
+    # First order: the fitted slope is 1 up to that scatter of c, which can tilt it by at
+    # most log(1.23 / 0.68) / log(16) = 0.21 over the 16x range of h (measured 0.96).
+    slope = np.polyfit(np.log(steps), np.log(-np.array(errors)), 1)[0]
+    assert 0.8 < slope < 1.2, slope
 
 
 def simulate_with_step(plant, x0, T, step):
@@ -196,13 +204,15 @@ def test_incline_slides_with_coulomb_acceleration(box):
 
 @pytest.mark.parametrize("mu, v0", [(0.5, 1.0), (0.3, 0.5)])
 def test_sliding_block_stops_after_coulomb_distance(box, mu, v0):
-    """A box launched at v0 stops after v0^2/(2 mu g), at time v0/(mu g), and stays stopped."""
+    """A box launched at v0 stops after v0^2/(2 mu g) (to +0.6 %), at time v0/(mu g), and stays
+    stopped."""
     plant = ImpulsePlant(box, time_step=h, friction=mu)
     t, x, v, _, _ = simulate(plant, standing_x0(box), np.array([v0, 0, 0, 0, 0, 0]), 0.6)
     d = x[-1, 0] - x[0, 0]
-    # the velocity-level cone slides in tiny hops whose average is Coulomb friction: the
-    # distance (the closed form) is met to 0.5 % (measured 0.46 %, 0.54 %)
-    assert d == pytest.approx(v0**2 / (2 * mu * G), rel=1.5e-2)
+    # the velocity-level cone slides in tiny hops whose average is Coulomb friction; the
+    # hops' flights carry no friction, so the slide is always a little long: the distance
+    # (the closed form) is met to +0.6 % (measured +0.46 %, +0.54 %)
+    assert 0.0 < d / (v0**2 / (2 * mu * G)) - 1.0 < 6e-3, d
     stopped = np.abs(v[:, 0]) < 1e-9
     k_stop = int(np.argmax(stopped))
     assert np.all(stopped[k_stop:])
@@ -397,7 +407,7 @@ def test_biped_foot_wrenches_sum_to_impulses(biped):
     builder = DiagramBuilder()
     builder.AddSystem(plant)
     src = builder.AddSystem(ConstantVectorSource(np.zeros(N)))
-    builder.Connect(src.get_output_port(), plant.get_input_port())
+    builder.Connect(src.get_output_port(), plant.GetInputPort("joint_torque"))
     diagram = builder.Build()
     sim = Simulator(diagram)
     context = sim.get_mutable_context()
@@ -446,8 +456,9 @@ def test_no_direct_feedthrough(biped):
             assert not plant.HasDirectFeedthrough(i, o)
     names = [plant.get_output_port(o).get_name() for o in range(plant.num_output_ports())]
     assert names == ["state", "foot_wrenches", "contact_impulses", "contact_active"]
-    assert plant.get_input_port().get_name() == "joint_torque"
-    assert plant.get_input_port().size() == biped.num_joints
+    inputs = [plant.get_input_port(i).get_name() for i in range(plant.num_input_ports())]
+    assert inputs[0] == "joint_torque"  # then the optional inputs (DESIGN: external_force)
+    assert plant.GetInputPort("joint_torque").size() == biped.num_joints
     sizes = [plant.get_output_port(o).size() for o in range(4)]
     m = plant.num_contact_points
     assert sizes == [18 + 2 * biped.num_joints, 6 * len(biped.feet), 3 * m, m]
@@ -683,7 +694,7 @@ def test_walk_step_certified_by_the_active_set(biped):
         plant = ImpulsePlant(biped, time_step=h, friction=0.8, **kwargs)
         context = plant.CreateDefaultContext()
         plant.set_state(context, x, v)
-        plant.get_input_port().FixValue(context, _WALK_TORQUE)
+        plant.GetInputPort("joint_torque").FixValue(context, _WALK_TORQUE)
         sim = Simulator(plant, context)
         sim.AdvanceTo(h)
         stats = plant.solver_stats()

@@ -249,6 +249,42 @@ def test_no_support_samples_are_excluded():
     assert report.compute_metrics(log)["zmp_margin_min"] == pytest.approx(0.05, abs=1e-15)
 
 
+def test_zmp_margin_follows_the_logged_contact_not_the_phases():
+    """With log["contact"] (the feet the plant loaded) unlike log["support"] (the debounced
+    phases), the support polygon is made of the soles in contact: a foot not yet loaded in a
+    double-support phase, a blip of double contact in single support, no contact at all."""
+    log = synthetic_log()
+    s = log["support"]
+    contact = s.copy()
+    i_ds = int(np.flatnonzero((s == DOUBLE) & (log["t"] > T0))[2])  # ZMP midway (0, 0)
+    contact[i_ds] = RIGHT  # the left sole already touches but carries no load yet
+    i_blip = int(np.flatnonzero(s == RIGHT)[4])
+    contact[i_blip] = DOUBLE  # the swing sole brushed the ground for a sample
+    log["zmp"][i_blip] = log["foot_left"][i_blip]  # the ZMP under the brushing sole
+    i_air = int(np.flatnonzero(s == LEFT)[3])
+    contact[i_air] = NONE  # a sample with no foot loaded
+    plain = report.zmp_margins(log)
+    log["contact"] = contact
+    margins = report.zmp_margins(log)
+    # the right sole alone (center y = -0.06, half width 0.05): the midpoint is 0.01 outside
+    assert plain[i_ds] == pytest.approx(0.1, abs=1e-15)
+    assert margins[i_ds] == pytest.approx(-0.01, abs=1e-15)
+    # both soles: the left sole's center is 0.05 inside their hull (half its width), while
+    # the right sole alone leaves it 0.07 outside (the phases' answer)
+    assert plain[i_blip] == pytest.approx(-0.07, abs=1e-15)
+    assert margins[i_blip] == pytest.approx(0.05, abs=1e-15)
+    assert not np.isnan(plain[i_air]) and np.isnan(margins[i_air])
+    same = np.ones(s.size, dtype=bool)
+    same[[i_ds, i_blip, i_air]] = False
+    np.testing.assert_array_equal(margins[same], plain[same])
+    mtr = report.compute_metrics(log)
+    assert mtr["zmp_margin_min"] == pytest.approx(-0.01, abs=1e-15)
+    assert mtr["zmp_outside_fraction"] == 1.0 / np.count_nonzero(contact != NONE)
+    for bad in (contact[:-1], np.full_like(contact, 7)):
+        with pytest.raises(ValueError, match="contact"):
+            report.zmp_margins(log | {"contact": bad})
+
+
 def box_signed_distance(q, a, b):
     """Return the signed distance of points q (n, 2) to the box [-a, a] x [-b, b] (+ inside)."""
     dx = np.abs(q[:, 0]) - a

@@ -1,7 +1,11 @@
 """The controller systems' fast paths against the schedule, pendulum and legs references."""
 
+import inspect
+
 import numpy as np
 import pytest
+from drake_reference import DrakeReference
+from numpy.polynomial import Polynomial
 
 from biped_drake.config import WalkConfig
 from biped_drake.control import dipm
@@ -16,6 +20,7 @@ from biped_drake.control.plan import (
 )
 from biped_drake.control.reference import WalkingReference
 from biped_drake.control.swing import swing_position, swing_velocity
+from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
 from biped_drake.model.legs import foot_jacobian
 from biped_drake.walking.controllers import FootstepPlanner, LegController
@@ -122,9 +127,16 @@ def walking_plan(setup, stance):
     return plan
 
 
-def test_leg_torque_output_matches_force_control(setup):
-    """The torque output is WholeBodyForceControl.torque with the schedule's support and the
-    held references' PD, clipped to the effort limits (1e-12 relative: rounding)."""
+SOLE_DAMPING = (
+    inspect.signature(WholeBodyForceControl.torque_phase).parameters["sole_damping"].default
+)  # [1/s] what the leg controller's torque output uses
+
+
+def test_leg_torque_output_servos_the_held_trajectory_and_imposes_the_wrenches(setup):
+    """The torque output, applied to Drake's MultibodyPlant with the reference wrenches on the
+    support soles, gives the servo joints the PD acceleration toward the held quadratic
+    trajectory evaluated at the output's time, and keeps the support soles from
+    accelerating (damped); torques beyond the effort limits are clipped to them."""
     robot, s = setup.robot, setup.schedule
     lc, ctx = make_leg_controller(setup)
     rng = np.random.default_rng(2)
@@ -133,32 +145,66 @@ def test_leg_torque_output_matches_force_control(setup):
         x = setup.x0.copy()
         x[12:] += rng.normal(size=N) * 0.02
         v = rng.normal(size=robot.num_velocities) * 0.1
-        W = rng.normal(size=12) * np.tile([5, 5, 140, 1, 1, 0.5], 2)
-        ref = np.r_[x[12:] + rng.normal(size=N) * 0.01, rng.normal(size=2 * N), 0.0]
+        sup = s.phase(n).support
+        sides = [RIGHT, LEFT] if sup == DOUBLE else [sup]
+        # the weight shared by the support soles with no moment about the COM (a body in
+        # balance, so no joint saturates), plus some shear, normal force and moments
+        W = rng.normal(size=12) * np.tile([2.0, 2.0, 10.0, 0.5, 0.5, 0.2], 2)
+        kin = robot.kinematics(x)
+        for side in sides:
+            f = np.array([0.0, 0.0, robot.total_mass * 9.81 / len(sides)])
+            r = robot.com(x) - robot.foot_pose(kin, setup.legs[side].foot)[1]
+            W[6 * (side == LEFT) : 6 * (side == LEFT) + 6] += np.r_[f, np.cross(r, f)]
         t = n * s.time_step
-        ref[-1] = t - 2 * s.time_step
+        t_ref = t - 2 * s.time_step  # the references were set two ticks ago
+        # a quadratic joint trajectory of the time since t, evaluated by numpy's polynomials;
+        # the references hold its value, rate and acceleration at t_ref
+        coeffs = rng.normal(size=(N, 3)) * [0.002, 0.05, 0.5]
+        coeffs[:, 0] += x[12:]
+        traj = [Polynomial(c) for c in coeffs]
+        dt = t_ref - t
+        ref = np.r_[
+            [p(dt) for p in traj], [p.deriv()(dt) for p in traj], [p.deriv(2)(dt) for p in traj],
+            t_ref,
+        ]  # fmt: skip
         lc.GetInputPort("state").FixValue(ctx, np.r_[x, v])
         lc.GetInputPort("plan").FixValue(ctx, walking_plan(setup, s.phase(n).stance))
         lc.GetInputPort("foot_wrench_ref").FixValue(ctx, W)
         ctx.SetDiscreteState(0, ref)
         ctx.SetTime(t)
         tau = lc.GetOutputPort("joint_torque").Eval(ctx)
-        # The reference: second-order hold of the references, PD, torque, clip.
-        dt = t - ref[3 * N]
-        acc = ref[2 * N : 3 * N]
-        qdd = (
-            acc
-            + lc.kp * (ref[:N] + (ref[N : 2 * N] + 0.5 * acc * dt) * dt - x[12:])
-            + lc.kd * (ref[N : 2 * N] + acc * dt - v[6:])
-        )
-        sup = s.phase(n).support
-        support = (
-            {RIGHT: W[:6], LEFT: W[6:]}
-            if sup == DOUBLE
-            else {sup: W[:6] if sup == RIGHT else W[6:]}
-        )
-        want = np.clip(lc.wbc.torque(x, v, support, qdd)[0], -lc.effort, lc.effort)
-        assert np.allclose(tau, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+        assert np.all(np.abs(tau) < robot.joint_effort), (n, tau)  # not clipped (see below)
+        # the servo's target: the PD toward the trajectory at the output's time t
+        pos = np.array([p(0.0) for p in traj])
+        vel = np.array([p.deriv()(0.0) for p in traj])
+        acc = np.array([p.deriv(2)(0.0) for p in traj])
+        qdd = acc + lc.kp * (pos - x[12:]) + lc.kd * (vel - v[6:])
+        wrenches = [(setup.legs[side].foot, W[:6] if side == RIGHT else W[6:]) for side in sides]
+        ref_plant = DrakeReference(robot, x, v)
+        vdot = ref_plant.forward_dynamics(tau, wrenches)
+        servo = np.setdiff1d(np.arange(N), np.concatenate([setup.legs[d].joints for d in sides]))
+        # forward dynamics of torques from an inverse-dynamics solve: rounding through H^-1
+        # (condition ~1e4) of ~1e2 N m terms, 1e-8 relative to the accelerations
+        scale = max(1.0, np.abs(qdd).max())
+        np.testing.assert_allclose(vdot[6 + servo], qdd[servo], rtol=0, atol=1e-8 * scale)
+        for side in sides:
+            foot = setup.legs[side].foot
+            J = ref_plant.sole_jacobian(foot)
+            still = J @ vdot + ref_plant.sole_bias(foot) + SOLE_DAMPING * (J @ v)
+            np.testing.assert_allclose(still, 0.0, atol=1e-8 * scale)
+    # a tenfold weight on the right sole (single support right): the ankle and knee torques
+    # exceed the 150 N m limit and are clipped to it, exactly
+    n = s.start_ticks + 100
+    assert s.phase(n).support == RIGHT
+    saturated = lc.num_saturated
+    lc.GetInputPort("foot_wrench_ref").FixValue(
+        ctx, np.r_[0, 0, 3000.0, 50.0, 50.0, 0, 0, 0, 0, 0, 0, 0]
+    )
+    ctx.SetTime(n * s.time_step)
+    tau = lc.GetOutputPort("joint_torque").Eval(ctx)
+    limit = robot.joint_effort
+    clipped = np.abs(tau) == limit
+    assert clipped.any() and np.all(np.abs(tau) <= limit) and lc.num_saturated == saturated + 1
 
 
 def test_leg_update_tracks_the_swing_reference(setup):

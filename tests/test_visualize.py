@@ -1,11 +1,14 @@
 """Meshcat visualization and snapshots (issue 5): wiring, no effect on the motion, replay HTML."""
 
 import base64
+import logging
 import re
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_tool
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -29,6 +32,21 @@ from biped_drake.viz.terrain import draw_terrain
 h = 2.0**-10  # [s] plant step, exact in binary (DESIGN, drake#15021)
 DROP = 0.05  # [m] initial height of the soles above the ground
 T_END = 0.25  # [s] simulated: the fall (~0.1 s) and the impact
+
+
+def replay_commands(path):
+    """Return the Meshcat commands embedded in a replay HTML file, decoded (msgpack dicts)."""
+    import msgpack
+
+    html = Path(path).read_text(encoding="utf-8")
+    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"\)', html)
+    return [msgpack.unpackb(base64.b64decode(b), raw=False, strict_map_key=False) for b in blobs]
+
+
+def visual_links(name="biped20.urdf"):
+    """Return the names of the model's links that have a <visual> (what Meshcat draws)."""
+    urdf = ET.parse(model_path(name)).getroot()
+    return {link.get("name") for link in urdf.findall("link") if link.find("visual") is not None}
 
 
 @pytest.fixture(scope="module")
@@ -206,7 +224,7 @@ def test_recording_has_one_frame_per_publish(recorded):
     assert len(viz.markers.base_path) == int(T_END / viz.publish_period) + 2  # + initialization
 
 
-def test_save_replay_without_recording_writes_the_scene(robot, tmp_path):
+def test_save_replay_without_recording_writes_the_scene(robot, tmp_path, caplog):
     """Without start_recording the replay is still a valid static scene (and says so)."""
     m = make_meshcat(port=0)
     builder = DiagramBuilder()
@@ -214,9 +232,17 @@ def test_save_replay_without_recording_writes_the_scene(robot, tmp_path):
     viz = add_visualization(builder, robot, plant.GetOutputPort("state"), m)
     diagram = builder.Build()
     Simulator(diagram).Initialize()
-    path = viz.save_replay(tmp_path / "sub" / "scene.html")
-    assert path.is_file() and path.stat().st_size > 100_000
+    with caplog.at_level(logging.WARNING, logger="biped_drake.viz.meshcat"):
+        path = viz.save_replay(tmp_path / "sub" / "scene.html")
+    assert any("no recording was started" in r.getMessage() for r in caplog.records)
     assert not viz.recording
+    commands = replay_commands(path)
+    # the scene: every drawn link's geometry and the ground, posed; no animation
+    objects = {c["path"] for c in commands if c.get("type") == "set_object"}
+    drawn = {p.split("/")[4] for p in objects if p.startswith("/drake/visualizer/biped20/")}
+    assert drawn == visual_links()
+    assert any(p.startswith("/drake/terrain/") for p in objects)
+    assert not any(c.get("type") == "set_animation" for c in commands)
 
 
 def test_rotation_z_to_maps_z_onto_the_direction():
@@ -290,6 +316,22 @@ def test_bad_arguments_are_clear_errors(robot, meshcat, tmp_path):
         WalkMarkers(robot, meshcat, 1 / 32, foot_wrenches=True, force_scale=-1.0)
 
 
+def camera_of(path):
+    """Return (eye, target) [m] in W that a replay's camera commands set (Meshcat is y-up:
+    its (x, y, z) is Drake's (x, z, -y))."""
+    commands = replay_commands(path)
+    pos = [c["value"] for c in commands if c.get("type") == "set_property"
+           and c.get("path") == "/Cameras/default/rotated/<object>"
+           and c.get("property") == "position"]  # fmt: skip
+    target = [c["value"] for c in commands if c.get("type") == "set_target"]
+    assert pos and target, "the replay sets no camera"
+
+    def to_world(p):
+        return np.array([p[0], -p[2], p[1]])
+
+    return to_world(pos[-1]), to_world(target[-1])
+
+
 def test_set_camera_validates_and_is_used_by_the_replay(recorded, tmp_path):
     """set_camera rejects coincident points; a set camera replaces the automatic framing."""
     _, viz, _, _ = recorded
@@ -298,10 +340,16 @@ def test_set_camera_validates_and_is_used_by_the_replay(recorded, tmp_path):
         viz.set_camera([1.0, 0.0, 0.5], [1.0, 0.0, 0.5])
     eye, target = viz.framing_camera()
     assert np.linalg.norm(eye - target) > 1.0  # [m] at least the robot's size away
+    framed = camera_of(viz.save_replay(tmp_path / "framed.html"))
+    np.testing.assert_allclose(framed[0], eye, atol=1e-12)  # rounding of the y-up swap
+    np.testing.assert_allclose(framed[1], target, atol=1e-12)
     viz.set_camera([2.0, -2.0, 1.0], [0.0, 0.0, 0.4])
-    path = viz.save_replay(tmp_path / "cam.html")
-    assert path.is_file()
-    viz.camera = None
+    try:
+        cam = camera_of(viz.save_replay(tmp_path / "cam.html"))
+    finally:
+        viz.camera = None
+    np.testing.assert_allclose(cam[0], [2.0, -2.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(cam[1], [0.0, 0.0, 0.4], atol=1e-12)
 
 
 # ------------------------------------------------------------------ snapshots (paper Fig. 7)
@@ -345,19 +393,23 @@ def standing_log(robot, T=5):
     return {"t": 0.5 * np.arange(T), "x": X, "com": com}
 
 
-def test_plot_snapshots_writes_one_panel_per_instant(robot, tmp_path):
-    """plot_snapshots writes a PNG with the torso drawn once per requested instant."""
+def torso_groups(path) -> int:
+    """Return how many times the torso is drawn side by side in a snapshots PNG."""
     from PIL import Image
 
-    path = plot_snapshots(standing_log(robot), tmp_path / "snapshots.png", robot, count=4)
     with Image.open(path) as im:
         img = np.asarray(im.convert("RGB")).astype(int)
     # Torso color (0.25, 0.35, 0.6) -> (64, 89, 153): count its connected column groups.
     torso = (np.abs(img - [64, 89, 153]).max(axis=2) <= 3).any(axis=0)
-    groups = np.count_nonzero(np.diff(torso.astype(int)) == 1) + int(torso[0])
-    assert groups == 4
+    return int(np.count_nonzero(np.diff(torso.astype(int)) == 1) + int(torso[0]))
+
+
+def test_plot_snapshots_writes_one_panel_per_instant(robot, tmp_path):
+    """plot_snapshots writes a PNG with the torso drawn once per requested instant."""
+    path = plot_snapshots(standing_log(robot), tmp_path / "snapshots.png", robot, count=4)
+    assert torso_groups(path) == 4
     path = plot_snapshots(standing_log(robot), tmp_path / "two.png", robot, times=[0.0, 2.0])
-    assert path.stat().st_size > 0
+    assert torso_groups(path) == 2  # the two instants asked for
 
 
 def test_plot_snapshots_bad_arguments(robot, tmp_path):
@@ -375,24 +427,40 @@ def test_plot_snapshots_bad_arguments(robot, tmp_path):
 
 # ------------------------------------------------------------------ the walking diagram
 def test_walking_diagram_replay_and_same_motion(tmp_path):
-    """With a Meshcat the walk writes replay.html and moves exactly as without one (0.3 s)."""
+    """With a Meshcat the walk writes a replay.html that animates the robot along the logged
+    motion, and moves exactly as without one (0.3 s)."""
     from biped_drake import build_walking_diagram, run_walk
     from biped_drake.config import WalkConfig
 
     config = WalkConfig()
     config.duration = 0.3  # [s] the start of the weight shift: ~1 s of wall time
     wd = build_walking_diagram(config, meshcat=make_meshcat(port=0))
-    if getattr(wd, "visualization", None) is None:
-        pytest.skip(
-            "diagram.py does not wire biped_drake.visualize yet (WalkingDiagram.visualization)"
-        )
+    assert wd.visualization is not None, "the walking diagram has no visualization"
     log = run_walk(config, out_dir=tmp_path, wd=wd, figures=False).log
-    replay = tmp_path / "replay.html"
-    assert replay.is_file() and replay.stat().st_size > 100_000
     plain = run_walk(config, wd=build_walking_diagram(config)).log
     # Tolerance 0: the visualization only publishes (see test_visualization_does_not_change...).
     np.testing.assert_array_equal(log["x"], plain["x"])
     np.testing.assert_array_equal(log["wrench_right"], plain["wrench_right"])
+    # The replay: one animation of every drawn link and the markers, whose base track is the
+    # logged base position at each frame time k / fps.
+    commands = replay_commands(tmp_path / "replay.html")
+    anim = [c for c in commands if c.get("type") == "set_animation"]
+    assert len(anim) == 1
+    tracks = {a["path"]: a["clip"] for a in anim[0]["animations"]}
+    drawn = {p.split("/")[4] for p in tracks if p.startswith("/drake/visualizer/biped20/")}
+    assert drawn == visual_links()
+    for marker in ("com", "zmp", "force/r_foot", "force/l_foot"):
+        assert f"/drake/biped/{marker}" in tracks
+    body = tracks["/drake/visualizer/biped20/body"]
+    fps = body["fps"]
+    assert fps == pytest.approx(1.0 / wd.visualization.publish_period, rel=1e-12)
+    keys = next(tr for tr in body["tracks"] if tr["name"] == ".position")["keys"]
+    frames = np.array([k["time"] for k in keys])
+    assert frames[0] == 0 and frames[-1] == int(config.duration * fps)  # the whole run
+    for k in keys:
+        i = int(np.flatnonzero(np.isclose(log["t"], k["time"] / fps, rtol=0, atol=1e-12))[0])
+        # the body link's origin is the base origin p_B: rounding of Drake's pose only
+        np.testing.assert_allclose(k["value"], log["x"][i, :3], rtol=0, atol=1e-12)
 
 
 # ------------------------------------------------------------------ the diagram picture
@@ -408,17 +476,32 @@ def _render_module():
 
 
 def test_render_diagram_writes_the_walking_svg(tmp_path):
-    """render_diagram.py writes an SVG naming the diagram's systems (needs graphviz `dot`)."""
+    """render_diagram.py writes an SVG naming the diagram's systems (needs graphviz `dot`:
+    skipped without it, failed under CI=true, where .ci/run installs it)."""
     import shutil
 
-    if shutil.which("dot") is None:
-        pytest.skip("graphviz `dot` not installed (.ci/run installs Debian's graphviz)")
+    require_tool(shutil.which("dot"), "graphviz `dot` (Debian's graphviz)")
     out = tmp_path / "walking.svg"
     assert _render_module().main(["--out", str(out)]) == 0
     svg = out.read_text(encoding="utf-8")
     assert svg.lstrip().startswith("<?xml") and "<svg" in svg
     for name in ("plant", "footstep_planner", "posture_controller", "leg_controller"):
         assert f"name={name}" in svg
+
+
+def test_missing_tool_skips_here_and_fails_under_ci(monkeypatch):
+    """require_tool: a missing tool skips the test on a developer machine and fails it when
+    CI=true (CI installs it); a present tool does neither."""
+    require_tool("/usr/bin/tool", "tool")  # found: returns
+    monkeypatch.delenv("CI", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="not installed"):
+        require_tool(None, "tool")
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception):
+        require_tool(None, "tool")
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true"):
+        require_tool(None, "tool")
 
 
 def test_render_diagram_without_dot_exits_2(tmp_path, monkeypatch, capsys):

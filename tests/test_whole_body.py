@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from conftest import random_state, rotation_exp
+from drake_reference import DrakeReference
 
 from biped_drake.control.whole_body import (
     WholeBodyForceControl,
@@ -62,38 +63,32 @@ def test_force_control_realizes_wrenches(robot, legs):
     assert np.allclose(vdot[6 + servo], qdd[servo], atol=1e-9)
 
 
-def reference_torque(robot, legs, x, v, support, qdd, sole_damping):
-    """Eq 7 with the support soles' rows, solved as a dense system from H, b and J (numpy)."""
-    kin = robot.kinematics(x)
-    H, b = robot.mass_matrix(x, kin), robot.bias(x, v, kin)
-    V, A0 = spatial_velocities_and_bias(kin, v)
-    nv = robot.num_velocities
-    uE, rows, rhs = np.zeros(nv), [H[:6]], []
-    unknown = list(range(6))
-    for side, W in support.items():
-        leg = legs[side]
-        J = foot_jacobian(robot, kin, leg.foot)
-        uE += J[3:].T @ W[:3] + J[:3].T @ W[3:]
-        p = robot.foot_pose(kin, leg.foot)[1]
-        rows.append(J)
-        rhs.append(
-            -sole_damping * (J @ v)
-            - point_bias_acceleration(V[leg.foot.link], A0[leg.foot.link], p)
-        )
-        unknown += list(leg.cols)
-    known = np.setdiff1d(np.arange(6, nv), unknown)
-    vdot = np.zeros(nv)
-    vdot[known] = qdd[known - 6]
-    A = np.vstack(rows)
-    r = np.concatenate([uE[:6] - b[:6]] + rhs) - A[:, known] @ vdot[known]
-    vdot[unknown] = np.linalg.lstsq(A[:, unknown], r, rcond=None)[0]
-    return H[6:] @ vdot + b[6:] - uE[6:] + robot.damping * v[6:], vdot
+def assert_realizes(robot, legs, x, v, support, qdd, sole_damping, tau, vdot, servo):
+    """Assert, with Drake's MultibodyPlant, that (tau, vdot) is what whole-body force control
+    promises: Drake's inverse dynamics of vdot with the support wrenches applied at the soles
+    is [0 (unactuated base); tau] (Eq 7 with Drake's H, b, J and joint damping), each support
+    sole's acceleration J vdot + Jdot v is -sole_damping J v (Drake's Jacobian and bias
+    acceleration), and the servo joints have the accelerations qdd. These conditions fix vdot
+    (a square system), so they are the reference itself."""
+    ref = DrakeReference(robot, x, v)
+    wrenches = [(legs[side].foot, W) for side, W in support.items()]
+    u = ref.inverse_dynamics(vdot, wrenches)
+    scale = np.abs(u).max()
+    # rounding of sums of ~1e2 N m terms through a system of condition ~1e4: 1e-9 relative
+    np.testing.assert_allclose(u[:6], 0.0, atol=1e-9 * scale)
+    np.testing.assert_allclose(u[6:], tau, atol=1e-9 * scale)
+    for side in support:
+        foot = legs[side].foot
+        J = ref.sole_jacobian(foot)
+        acc = J @ vdot + ref.sole_bias(foot)
+        np.testing.assert_allclose(acc, -sole_damping * (J @ v), atol=1e-9 * np.abs(vdot).max())
+    np.testing.assert_allclose(vdot[6 + servo], qdd[servo], rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("sides", [(), (RIGHT,), (LEFT,), (RIGHT, LEFT), (LEFT, RIGHT)])
-def test_force_control_matches_dense_reference(robot, legs, sides):
-    """The kernel's torques and accelerations equal the dense numpy solution of the same
-    system (1e-9 relative: rounding of a system with condition ~1e4)."""
+def test_force_control_matches_drake_inverse_dynamics(robot, legs, sides):
+    """The kernel's torques and accelerations satisfy Eq 7, the still soles and the servo as
+    Drake's MultibodyPlant computes them (inverse dynamics, sole Jacobians, bias terms)."""
     rng = np.random.default_rng(13)
     wbc = WholeBodyForceControl(robot, legs)
     for _ in range(5):
@@ -101,9 +96,33 @@ def test_force_control_matches_dense_reference(robot, legs, sides):
         support = {s: rng.normal(size=6) * [10, 10, 100, 2, 2, 1] for s in sides}
         qdd = rng.normal(size=20) * 10
         tau, vdot = wbc.torque(x, v, support, qdd, sole_damping=20.0)
-        tau_ref, vdot_ref = reference_torque(robot, legs, x, v, support, qdd, 20.0)
-        assert np.abs(tau - tau_ref).max() < 1e-9 * np.abs(tau_ref).max()
-        assert np.abs(vdot - vdot_ref).max() < 1e-9 * np.abs(vdot_ref).max()
+        servo = np.setdiff1d(np.arange(20), np.concatenate([legs[s].joints for s in sides] + [[]]))
+        assert_realizes(robot, legs, x, v, support, qdd, 20.0, tau, vdot, servo.astype(int))
+
+
+def drake_least_squares(robot, legs, x, v, support, qdd, sole_damping):
+    """The least-squares accelerations of Eq 7's base rows and the support soles' rows over
+    the base and support-leg unknowns (the servo joints given), built from Drake's H, bias,
+    sole Jacobians and bias accelerations and solved by np.linalg.lstsq; and the torque."""
+    ref = DrakeReference(robot, x, v)
+    nv = robot.num_velocities
+    H = ref.mass_matrix()
+    wrenches = [(legs[side].foot, W) for side, W in support.items()]
+    bias = ref.inverse_dynamics(np.zeros(nv), wrenches)  # C v + g + D omega - K W
+    unknown = list(range(6)) + [6 + j for side in support for j in legs[side].joints]
+    known = np.setdiff1d(np.arange(6, nv), unknown)
+    rows, rhs = [H[:6]], [-bias[:6]]
+    for side in support:
+        foot = legs[side].foot
+        J = ref.sole_jacobian(foot)
+        rows.append(J)
+        rhs.append(-sole_damping * (J @ v) - ref.sole_bias(foot))
+    A, r = np.vstack(rows), np.concatenate(rhs)
+    vdot = np.zeros(nv)
+    vdot[known] = qdd[known - 6]
+    r = r - A[:, known] @ vdot[known]
+    vdot[unknown] = np.linalg.lstsq(A[:, unknown], r, rcond=None)[0]
+    return (H @ vdot + bias)[6:], vdot
 
 
 def test_torque_phase_equals_torque(robot, legs):
@@ -126,7 +145,8 @@ def test_torque_phase_equals_torque(robot, legs):
 
 def test_force_control_non_square_system_uses_least_squares(robot, legs):
     """A support leg without its last joint (then a servo joint) gives an overdetermined
-    system; the least-squares fallback equals the dense reference (1e-9 relative: rounding)."""
+    system; the least-squares fallback equals np.linalg.lstsq on Drake's H, b and sole rows
+    (1e-9 relative: rounding)."""
     rng = np.random.default_rng(15)
     full = legs[RIGHT]
     short = Leg(RIGHT, full.foot, full.joints[:5], full.cols[:5])
@@ -135,7 +155,12 @@ def test_force_control_non_square_system_uses_least_squares(robot, legs):
     support = {RIGHT: rng.normal(size=6) * 20}
     qdd = rng.normal(size=20)
     tau, vdot = WholeBodyForceControl(robot, sub).torque(x, v, support, qdd)
-    tau_ref, vdot_ref = reference_torque(robot, sub, x, v, support, qdd, 20.0)
+    tau_ref, vdot_ref = drake_least_squares(robot, sub, x, v, support, qdd, 20.0)
     assert np.abs(tau - tau_ref).max() < 1e-9 * np.abs(tau_ref).max()
+    assert np.abs(vdot - vdot_ref).max() < 1e-9 * np.abs(vdot_ref).max()
+    # overdetermined indeed: the sole's rows hold only in the least-squares sense
+    ref = DrakeReference(robot, x, v)
+    J = ref.sole_jacobian(short.foot)
+    assert np.abs(J @ vdot + ref.sole_bias(short.foot) + 20.0 * (J @ v)).max() > 1e-6
     with pytest.raises(ValueError, match="revolute joints"):
         solve_leg_ik(robot, x, short, np.eye(3), np.zeros(3))
