@@ -11,15 +11,16 @@ faster written out for these sizes, or that need a behaviour LAPACK does not off
   regularization of interior-point Newton matrices, singular to rounding at the optimum);
 - `forward`, `backward_t`, `chol_solve`: triangular solves with L and L^T, in place;
 - `lu_solve`: Gaussian elimination with partial pivoting, in place, False on a tiny pivot;
-- `spd_inverse`: the inverse of a symmetric positive-definite matrix (np.linalg.inv after a
-  `cholesky` test), checked (N N^-1 = I to 1e-9); `psd_pinv`: the pseudo-inverse of a PSD
-  matrix with a relative eigenvalue cut (np.linalg.eigh).
+- `spd_inverse`: the inverse of a symmetric positive-definite matrix from its Cholesky
+  factor, checked (N N^-1 = I to 1e-9), never raising; `psd_pinv`: the pseudo-inverse of a
+  PSD matrix with a relative eigenvalue cut (np.linalg.eigh).
 
 Kept hand-written because measured faster (`python benchmarks/linalg.py`, one run, N = 12
 and 26): Cholesky + solve 0.54 / 2.8 us against 3.8 / 13.9 us for numba's
-np.linalg.cholesky + solve (LAPACK's per-call overhead dominates at these sizes). Replaced by
-the library because it is faster: inverses (np.linalg.inv: 2.3-3x faster than column
-solves) and matrix products (``@``: 1.8-2.2x faster than loops).
+np.linalg.cholesky + solve (LAPACK's per-call overhead dominates at these sizes). The
+inverse: np.linalg.inv is 2.3-3x faster but raises on matrices singular to rounding that
+pass the Cholesky test (they occur on walk steps), so it is not used. Products: ``@``
+(1.8-2.2x faster than loops at these sizes).
 """
 
 from __future__ import annotations
@@ -156,41 +157,44 @@ def lu_solve(A, y, pivot_rtol) -> bool:  # pragma: no cover - compiled
 
 @kernel
 def spd_inverse(N):  # pragma: no cover - compiled
-    """Return (N^-1, ok) of a symmetric N: ok if `cholesky` finds N positive definite and
-    N N^-1 = I to 1e-9 (numerically invertible); the inverse is LAPACK's (np.linalg.inv)."""
+    """Return (N^-1, ok) of a symmetric N: ok if N is positive definite (`cholesky`) and
+    N N^-1 = I to 1e-9 (numerically invertible); never raises (the inverse is solved from
+    the Cholesky factor, column by column: LAPACK's inv raises on a matrix that passes the
+    Cholesky test but is singular to rounding, e.g. two contact points on one link)."""
     n = N.shape[0]
     L = np.empty((n, n))
+    Ni = np.zeros((n, n))
     if not cholesky(N, L, 0.0, 0.0):
-        return np.zeros((n, n)), False
-    Ni = np.linalg.inv(N)
+        return Ni, False
+    e = np.zeros(n)
+    x = np.empty(n)
+    for j in range(n):
+        e[:] = 0.0
+        e[j] = 1.0
+        chol_solve(L, e, x)
+        Ni[:, j] = x
     E = N @ Ni
     for i in range(n):
         for j in range(n):
-            if not abs(E[i, j] - (1.0 if i == j else 0.0)) < 1e-9:
+            if not abs(E[i, j] - (1.0 if i == j else 0.0)) < 1e-9:  # (False on NaN)
                 return Ni, False
     return Ni, True
 
 
 @kernel
 def psd_pinv(N, rank_tol):  # pragma: no cover - compiled
-    """Return (pseudo-inverse of the symmetric PSD N, its numerical rank).
-
-    The inverse (`spd_inverse`) when N is numerically invertible; else the eigenvalue
-    decomposition (np.linalg.eigh) keeping the eigenvalues above rank_tol * the largest.
-    """
+    """Return (pseudo-inverse of the symmetric PSD N, its numerical rank); never raises on a
+    singular N: the inverse (`spd_inverse`) if N is numerically invertible, else the
+    eigenvalue decomposition (np.linalg.eigh) keeping the eigenvalues above rank_tol * the
+    largest."""
     n = N.shape[0]
     Ni, ok = spd_inverse(N)
     if ok:
         return Ni, n
     lam, U = np.linalg.eigh(N)
-    top = max(lam[n - 1], 1e-300)
-    Ni = np.zeros((n, n))
-    rank = 0
-    for k in range(n):
-        if lam[k] > rank_tol * top:
-            rank += 1
-            for i in range(n):
-                u = U[i, k] / lam[k]
-                for j in range(n):
-                    Ni[i, j] += u * U[j, k]
-    return Ni, rank
+    keep = lam > rank_tol * max(lam[n - 1], 1e-300)
+    rank = int(keep.sum())
+    if rank == 0:
+        return np.zeros((n, n)), 0
+    V = U[:, keep]
+    return (V / lam[keep]) @ V.T, rank

@@ -23,7 +23,7 @@ from test_contact_problem import (
     assert_kkt,
 )
 
-from biped_drake.contact import ImpulseSolver, active_set, point_twist_rows
+from biped_drake.contact import ImpulseSolver
 
 
 def test_separating_points_get_the_zero_impulse_exactly():
@@ -104,31 +104,3 @@ def test_all_stick_guess_certifies_rest_and_rejects_slide():
     v0 = np.concatenate([SLIDE_V[:3] / SLIDE_VT, np.zeros(3)])  # 1 m/s along (0.6, 0.8)
     slide = solver.solve(H_BOX, J_BOX, UP, v0, DFB_GRAVITY, None, ONE_BODY, CORNERS)
     assert slide.method == "clarabel" and solver.num_active_set == 1
-
-
-@pytest.mark.parametrize("n", [6, 8, 12])
-def test_inverses_report_singular_matrices(n):
-    """_spd_inverse / _psd_pinv match numpy and report a singular N instead of raising.
-
-    Private kernels against an independent reference (numpy's inv and pinv). Kept in the
-    contact package because linalg.spd_inverse raises LinAlgError on the twist rows' N of
-    two points of one link (singular, yet through its Cholesky test). Tolerances 1e-12
-    relative: rounding of two inversions of well-conditioned matrices (measured 1e-15).
-    """
-    rng = np.random.default_rng(21 + n)
-    B = rng.normal(size=(n // 2, n))
-    N = B.T @ B  # PSD of rank n / 2: not invertible
-    N_inv, rank = active_set._psd_pinv(N, 1e-10)
-    assert rank == n // 2
-    np.testing.assert_allclose(N_inv, np.linalg.pinv(N), rtol=0, atol=1e-12 * np.abs(N_inv).max())
-    N_inv, rank = active_set._psd_pinv(N + np.eye(n), 1e-10)
-    assert rank == n
-    np.testing.assert_allclose(N_inv @ (N + np.eye(n)), np.eye(n), rtol=0, atol=1e-12)
-    r = np.array([[0.1, 0.05, 0.0], [-0.1, -0.05, 0.0]])  # two points of one link
-    E = point_twist_rows(r).reshape(-1, 6)
-    _, ok = active_set._spd_inverse(E.T @ E)  # rank 5 of 6 (rotation about the line)
-    assert not ok
-    N_inv, rank = active_set._psd_pinv(E.T @ E, 1e-10)
-    assert rank == 5
-    ref = np.linalg.pinv(E.T @ E, rcond=1e-10)
-    np.testing.assert_allclose(N_inv, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

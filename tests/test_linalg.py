@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from biped_drake import linalg
+from biped_drake.contact import point_twist_rows
 
 SIZES = [1, 3, 6, 12, 26]  # the sizes the package solves: foot wrench QP (12), H (26)
 
@@ -83,3 +84,28 @@ def test_inverse_and_pseudo_inverse(n):
     Ai, rank = linalg.psd_pinv(A, 1e-10)
     assert rank == n
     np.testing.assert_allclose(Ai, np.linalg.inv(A), rtol=1e-9)
+
+
+@pytest.mark.parametrize("n", [6, 8, 12])
+def test_inverses_report_singular_matrices(n):
+    """spd_inverse / psd_pinv match numpy's inv and pinv and report a singular N instead of
+    raising, also the twist rows' N of two points of one link (singular, yet through the
+    Cholesky test: LAPACK's inv raised there). Tolerances 1e-12 relative: rounding of two
+    inversions of well-conditioned matrices (measured 1e-15)."""
+    rng = np.random.default_rng(21 + n)
+    B = rng.normal(size=(n // 2, n))
+    N = B.T @ B  # PSD of rank n / 2: not invertible
+    N_inv, rank = linalg.psd_pinv(N, 1e-10)
+    assert rank == n // 2
+    np.testing.assert_allclose(N_inv, np.linalg.pinv(N), rtol=0, atol=1e-12 * np.abs(N_inv).max())
+    N_inv, rank = linalg.psd_pinv(N + np.eye(n), 1e-10)
+    assert rank == n
+    np.testing.assert_allclose(N_inv @ (N + np.eye(n)), np.eye(n), rtol=0, atol=1e-12)
+    r = np.array([[0.1, 0.05, 0.0], [-0.1, -0.05, 0.0]])  # two points of one link
+    E = point_twist_rows(r).reshape(-1, 6)
+    _, ok = linalg.spd_inverse(E.T @ E)  # rank 5 of 6 (rotation about the line)
+    assert not ok
+    N_inv, rank = linalg.psd_pinv(E.T @ E, 1e-10)
+    assert rank == 5
+    ref = np.linalg.pinv(E.T @ E, rcond=1e-10)
+    np.testing.assert_allclose(N_inv, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

@@ -27,7 +27,7 @@ from biped_drake.contact.certify import (
     _in_cones,
     _stick_certified,
 )
-from biped_drake.linalg import chol_solve, cholesky
+from biped_drake.linalg import chol_solve, cholesky, psd_pinv, spd_inverse
 
 _PENALTY = 1e6  # penalty weight of unpinned guesses, relative to trace(Λ^-1) / trace(A^T A)
 _REFINE = 3  # multiplier refinements of the penalty solution
@@ -35,54 +35,6 @@ _RANK_TOL = 1e-10  # relative eigenvalue threshold of the least-squares pseudo-i
 _STICK_EPS = 1e-11  # regularization of the stick/separate solve, relative to max diag Q_1
 
 __all__ = ["TwistActiveSet"]
-
-
-# ---------------------------------------------------------------------- inverses
-# Not linalg.spd_inverse / psd_pinv: their np.linalg.inv raises LinAlgError on a singular N
-# that passes the Cholesky test (e.g. the twist rows of two points of one link); these
-# report it (ok False) instead, with the inverse from the Cholesky factor.
-@kernel
-def _spd_inverse(N):  # pragma: no cover - compiled
-    """Return (N^-1, ok) of a symmetric N: ok if N is positive definite (`cholesky`) and
-    N N^-1 = I to 1e-9 (numerically invertible); never raises."""
-    n = N.shape[0]
-    L = np.empty((n, n))
-    Ni = np.zeros((n, n))
-    if not cholesky(N, L, 0.0, 0.0):
-        return Ni, False
-    e = np.zeros(n)
-    x = np.empty(n)
-    for j in range(n):
-        e[:] = 0.0
-        e[j] = 1.0
-        chol_solve(L, e, x)
-        Ni[:, j] = x
-    E = N @ Ni
-    for i in range(n):
-        for j in range(n):
-            if not abs(E[i, j] - (1.0 if i == j else 0.0)) < 1e-9:  # (False on NaN)
-                return Ni, False
-    return Ni, True
-
-
-@kernel
-def _psd_pinv(N, rank_tol):  # pragma: no cover - compiled
-    """Return (pseudo-inverse of the symmetric PSD N, its numerical rank); never raises on a
-    singular N: the inverse (`_spd_inverse`) if N is numerically invertible, else the
-    eigenvalue decomposition (np.linalg.eigh) keeping the eigenvalues above rank_tol * the
-    largest (nearly parallel slide equations make N nearly singular: the certificate decides).
-    """
-    n = N.shape[0]
-    Ni, ok = _spd_inverse(N)
-    if ok:
-        return Ni, n
-    lam, U = np.linalg.eigh(N)
-    keep = lam > rank_tol * max(lam[n - 1], 1e-300)
-    rank = int(keep.sum())
-    if rank == 0:
-        return np.zeros((n, n)), 0
-    V = U[:, keep]
-    return (V / lam[keep]) @ V.T, rank
 
 
 # ---------------------------------------------------------------------- stick or separate
@@ -293,7 +245,7 @@ def _group_inverse(G, labels, D):  # pragma: no cover - compiled
                     for j in range(6):
                         for k in range(6):
                             N[j, k] += G[3 * i + a, o + j] * D[3 * i + a] * G[3 * i + a, o + k]
-        Ni, ok = _spd_inverse(N)
+        Ni, ok = spd_inverse(N)
         if not ok:
             return N_inv, False
         N_inv[o : o + 6, o : o + 6] = Ni
@@ -406,7 +358,7 @@ def _guess_solve(G, Lam, V_free, target, mode, d, mu):  # pragma: no cover - com
         for a in range(3):
             c[3 * i + a] = T[i, a, 2] * target[i]
     N = A.T @ A
-    N_inv, rank = _psd_pinv(N, _RANK_TOL)
+    N_inv, rank = psd_pinv(N, _RANK_TOL)
     Atc = A.T @ c
     L = np.empty((nw, nw))
     if rank == nw:  # the equations fix V: their least-squares solution
@@ -415,7 +367,7 @@ def _guess_solve(G, Lam, V_free, target, mode, d, mu):  # pragma: no cover - com
         W = N_inv @ Atc - V_free
         chol_solve(L, W, W)
     else:  # free directions follow the dynamics: penalty + multiplier refinement
-        Li, _ = _spd_inverse(Lam)
+        Li, _ = spd_inverse(Lam)
         trace_N = np.trace(N)
         if trace_N == 0.0:
             return np.zeros((m, 3))
