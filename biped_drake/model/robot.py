@@ -197,14 +197,15 @@ class RobotModel:
         self._extract_probes(inspector, order, {foot.link for foot in feet})
 
     def _extract_probes(self, inspector, order, foot_links) -> None:
-        """Body probes: spheres covering every non-foot link's geometry (fall detection).
+        """Body probes: points, spheres and disks bounding every non-foot link's geometry.
 
-        From the visual and collision shapes of each link that is not a foot: a sphere is
-        itself, a box its 8 vertices (radius 0), a cylinder or capsule a sphere of its radius
-        at each end-cap center (it covers the cap's rim: the lowest point of the shape lies
-        in one of them). Other shapes (meshes) are not probed.
+        From the visual and collision shapes of each link that is not a foot (for fall
+        detection, `body_clearance`): a sphere is itself, a box its 8 vertices (radius 0), a
+        capsule a sphere at each end (its hemispherical caps), a cylinder a disk at each end
+        (radius r about its axis: the lowest point of a cylinder lies on one of its end rims).
+        Other shapes (meshes) are not probed.
         """
-        links, centers, radii = [], [], []
+        links, centers, radii, axes = [], [], [], []
         plant = self.plant
         for i, (body, _, _) in enumerate(order):
             if i in foot_links:
@@ -215,6 +216,7 @@ class RobotModel:
                 shape = inspector.GetShape(gid)
                 X_LG = inspector.GetPoseInFrame(gid)
                 R_LG, p_LG = X_LG.rotation().matrix(), np.asarray(X_LG.translation())
+                axis = np.zeros(3)  # zero: a sphere probe; else the disk's axis in L
                 if isinstance(shape, Sphere):
                     pts, r = [p_LG], shape.radius()
                 elif isinstance(shape, Box):
@@ -224,14 +226,18 @@ class RobotModel:
                 elif isinstance(shape, (Cylinder, Capsule)):
                     half_z = 0.5 * shape.length() * R_LG[:, 2]
                     pts, r = [p_LG - half_z, p_LG + half_z], shape.radius()
+                    if isinstance(shape, Cylinder):
+                        axis = R_LG[:, 2].copy()
                 else:
                     continue
                 links += [i] * len(pts)
                 centers += pts
                 radii += [r] * len(pts)
+                axes += [axis] * len(pts)
         self.probe_links = np.array(links, dtype=int)
         self.probe_p_L = np.array(centers, dtype=float).reshape(-1, 3)
         self.probe_radius = np.array(radii, dtype=float)
+        self.probe_axis_L = np.array(axes, dtype=float).reshape(-1, 3)
 
     @staticmethod
     def _sole(name, link, R_WL, R_LG, p_LG, half) -> Foot:
@@ -426,16 +432,26 @@ class RobotModel:
     def body_clearance(self, kin: Kinematics, terrain=None) -> tuple[float, str]:
         """Return (clearance [m], link name): the lowest body probe's height above the ground.
 
-        Over the non-foot links' probe spheres (`_extract_probes`): min of the terrain's
-        signed distance phi of each sphere center minus its radius (terrain: a
-        `biped_drake.model.terrain.Terrain`, default flat ground z = 0); (inf, "") without probes.
+        Over the non-foot links' probes (`_extract_probes`): the terrain's signed distance phi
+        of each sphere center minus its radius, and of each disk's lowest rim point (terrain:
+        a `biped_drake.model.terrain.Terrain`, default flat ground z = 0); (inf, "") without
+        probes.
         """
         if self.probe_links.size == 0:
             return math.inf, ""
         R = kin.R_WL[self.probe_links]
         p = kin.p_WL[self.probe_links] + np.einsum("mij,mj->mi", R, self.probe_p_L)
+        a = np.einsum("mij,mj->mi", R, self.probe_axis_L)  # disk axes in W (0: spheres)
+        disk = np.any(a != 0.0, axis=1)
+        radius = np.where(disk, 0.0, self.probe_radius)
+        # the disk's rim point lowest along z: its center minus r along the in-plane "up"
+        up = np.array([0.0, 0.0, 1.0]) - a[:, 2:3] * a
+        norm = np.linalg.norm(up, axis=1, keepdims=True)
+        p = p - np.where(disk[:, None] & (norm > 1e-9), self.probe_radius[:, None] * up, 0.0) / (
+            np.where(norm > 1e-9, norm, 1.0)
+        )
         phi = p[:, 2] if terrain is None else terrain.phi(p)
-        gap = phi - self.probe_radius
+        gap = phi - radius
         j = int(np.argmin(gap))
         return float(gap[j]), self.link_names[self.probe_links[j]]
 
