@@ -28,7 +28,7 @@ def build_parser() -> ScriptParser:
     """Return the command-line parser."""
     p = ScriptParser(prog="sweep.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--runs", type=positive_int, default=16, help="walks in the sweep (16)")
-    p.add_argument("--duration", type=positive, default=2.0, help="simulated s per walk (2)")
+    p.add_argument("--duration", type=positive, default=4.0, help="simulated s per walk (4)")
     p.add_argument("--workers", type=positive_int, default=2, help="workers compared to 1 (2)")
     return p
 

@@ -4,7 +4,7 @@
     python diagrams/render_diagram.py [--out diagrams/walking_diagram.svg] [--max-depth D]
                                       [--with-visualization]
 
-Builds the default walking diagram (biped_drake.diagram.build_walking_diagram with the default
+Builds the default walking diagram (biped_drake.build_walking_diagram with the default
 WalkConfig) and pipes its GraphViz text through `dot -Tsvg` (Debian package graphviz:
 `apt-get install graphviz`). --with-visualization builds it with a Meshcat (port 0), so the
 visualization systems appear too once the walking diagram wires them. --max-depth limits how
