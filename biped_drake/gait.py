@@ -13,6 +13,7 @@ stands in double support and the COM makes its initial movement (paper: t in [0,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -136,6 +137,39 @@ class TickPhases:
         """Return True if an upper-layer update at tick n is due: n is a control tick (a
         multiple of control_ticks) or the support changes at tick n + 1."""
         return n % control_ticks == 0 or self.support(n + 1) != self.support(n)
+
+    def binary_exact(self) -> bool:
+        """Return True if the time step is a power of 2 [s], so that event times offset +
+        k period of whole ticks are exact tick times (DESIGN, drake#15021)."""
+        h = self.time_step
+        return h > 0.0 and h == 2.0 ** round(math.log2(h))
+
+    def due_events(self, control_ticks: int) -> list[tuple[int, int]]:
+        """Return [(period, offset)] in ticks of periodic events whose times are exactly the
+        ticks where `due` holds: the control ticks, and the ticks before each support
+        change (they repeat every two steps). A change event may fall on a control tick
+        (when the cycle is not a multiple of control_ticks): callers skip a second update
+        in one tick."""
+        c, C, start = int(control_ticks), self.cycle, self.start
+
+        def needed(n: int) -> bool:  # a change at n + 1 not always on a control tick
+            on_control = n % c == 0 and C % c == 0  # then on one in every cycle
+            return self.support(n + 1) != self.support(n) and not on_control
+
+        events = [(c, 0)]
+        for r in range(C):  # the change from tick n to n + 1, n = start + r (each cycle)
+            if needed(start + r):
+                events.append((C, start + r))
+        n = start - 1  # the change into the first cycle (if any): later ones are r = C - 1
+        if n >= 0 and needed(n):
+            events.append((C, n))
+        return events
+
+    def step_events(self) -> list[tuple[int, int]]:
+        """Return [(period, offset)] in ticks of the event at the tick before each step start
+        (the footstep planner's decision)."""
+        first = self.start - 1 if self.start >= 1 else self.start - 1 + self.step_ticks
+        return [(self.step_ticks, first)]
 
 
 def quintic(p0, v0, a0, p1, v1, a1, duration, t):

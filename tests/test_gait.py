@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, quintic
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases, quintic
 
 
 def test_schedule_phases():
@@ -41,3 +41,30 @@ def test_quintic_boundary_conditions():
 # --------------------------------------------------------------------------------------------
 # The leg chain, the IK and the force control against full-body references
 # --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("start", "T", "ds", "ticks"),
+    [(1.0, 0.5, 0.05, 4), (0.0, 0.5, 0.05, 4), (1.0, 0.45, 0.05, 4), (1.0, 0.6, 0.0, 3),
+     (0.5, 0.4, 0.1, 5), (1.0, 0.55, 0.05, 1)],
+)  # fmt: skip
+def test_due_events_are_exactly_the_due_ticks(start, T, ds, ticks):
+    """The periodic events of TickPhases.due_events fall exactly on the ticks where `due`
+    holds (control ticks and the ticks before support changes), and step_events on the
+    ticks before step starts, over five gait cycles: the event-driven controllers update
+    on the same ticks as a per-tick check would."""
+    schedule = GaitSchedule.from_seconds(2**-10, start, T, ds)
+    tp = TickPhases(schedule)
+    horizon = schedule.start_ticks + 5 * tp.cycle
+    fired = set()
+    for period, offset in tp.due_events(ticks):
+        fired.update(range(offset, horizon, period))
+    assert fired == {n for n in range(horizon) if tp.due(n, ticks)}
+    steps = set()
+    for period, offset in tp.step_events():
+        steps.update(range(offset, horizon, period))
+    assert steps == {n for n in range(horizon) if tp.step_start(n + 1)}
+    assert (
+        tp.binary_exact()
+        and not TickPhases(GaitSchedule.from_seconds(1e-3, 1, 0.5, 0.05)).binary_exact()
+    )

@@ -128,7 +128,13 @@ class FootstepPlanner(LeafSystem):
             "state", robot.num_positions + robot.num_velocities
         )
         self._plan = self.DeclareDiscreteState(BasicVector(np.asarray(initial_plan, float)))
-        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._update)
+        ticks = TickPhases(schedule)
+        if ticks.binary_exact():  # only the ticks before step starts (exact event times)
+            for period, offset in ticks.step_events():
+                h = schedule.time_step
+                self.DeclarePeriodicDiscreteUpdateEvent(period * h, offset * h, self._update)
+        else:  # every tick; acts on the tick before a step start
+            self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._update)
         self.DeclareStateOutputPort("plan", self._plan)
         self.num_decisions = 0
         self._ticks = TickPhases(schedule)
@@ -182,16 +188,34 @@ class FootstepPlanner(LeafSystem):
 
 class _UpperLayer(LeafSystem):
     """A controller LeafSystem whose `_update` runs on the ticks it is due (control ticks and
-    the tick before each support change: `TickPhases.due`), from a per-tick event."""
+    the tick before each support change: `TickPhases.due`).
+
+    With a time step that is a power of 2 the due ticks are the times of a few periodic
+    events (`TickPhases.due_events`): no Python call on the other ticks. Otherwise (a time
+    step not exact in binary, whose event times would drift from the ticks) one event per
+    tick checks `due`.
+    """
 
     def _declare_ticks(self, schedule: GaitSchedule, control_ticks: int) -> None:
         self.control_ticks = int(control_ticks)
-        self._ticks = TickPhases(schedule)
-        self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._on_tick)
+        self._ticks = ticks = TickPhases(schedule)
+        self._last_tick = -1  # the tick of the last update (two events may share a tick)
+        h = schedule.time_step
+        if not ticks.binary_exact():
+            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick)
+            return
+        for period, offset in ticks.due_events(control_ticks):
+            self.DeclarePeriodicDiscreteUpdateEvent(period * h, offset * h, self._on_due)
 
     def _on_tick(self, context, discrete_state):
         ticks = self._ticks
         if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
+            self._update(context, discrete_state)
+
+    def _on_due(self, context, discrete_state):
+        n = int(round(context.get_time() / self._ticks.time_step))
+        if n != self._last_tick:  # a change event on a control tick: one update
+            self._last_tick = n
             self._update(context, discrete_state)
 
 
