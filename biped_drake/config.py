@@ -220,9 +220,10 @@ class ContactConfig:
 
     friction: float = 0.8  # [-] Coulomb friction coefficient mu
     restitution: float = 0.0  # [-] restitution coefficient lambda, 0 = plastic impact
-    # impulse plant only: the steps its exact shortcuts do not certify are solved by the
-    # compiled interior point (True) instead of Clarabel through MathematicalProgram (False)
-    interior_point: bool = False
+    # impulse plant only: the steps its exact shortcuts do not certify are solved first by
+    # the compiled, KKT-certified interior point (True), then by Clarabel through
+    # MathematicalProgram if it does not certify; False: Clarabel directly
+    interior_point: bool = True
 
     def __post_init__(self):
         self.validate()

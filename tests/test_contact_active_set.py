@@ -97,7 +97,9 @@ def test_all_stick_guess_certifies_rest_and_rejects_slide():
     one guess (v_+ = 0 to rounding); sliding, the guess has too little friction in total, so
     it is rejected and Clarabel answers.
     """
-    solver = ImpulseSolver(SLIDE_MU, 0.0, stick_shortcut=False, max_active_set=1)
+    solver = ImpulseSolver(
+        SLIDE_MU, 0.0, stick_shortcut=False, max_active_set=1, interior_point=False
+    )
     rest = solver.solve(H_BOX, J_BOX, UP, np.zeros(6), DFB_GRAVITY, None, ONE_BODY, CORNERS)
     assert rest.method == "active_set" and rest.iterations == 1
     np.testing.assert_allclose(rest.v_plus, 0.0, rtol=0, atol=1e-15)  # [m/s], rounding

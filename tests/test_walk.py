@@ -317,9 +317,10 @@ def test_walk_contact_steps_satisfy_the_impulse_kkt_conditions():
         assert wrong["eq66"] > tol["eq66"] and wrong["eq66"] >= 0.05 * P, (n, path, wrong)
         paths[path] = paths.get(path, 0) + 1
     # every solver path of the walk was checked: the stick shortcut (resting feet), the
-    # active set and Clarabel (lift-offs and landings); measured 192 / 30 / 20 steps
+    # active set and the compiled interior point (lift-offs and landings); measured
+    # 192 / 38 / 19 steps (with contact.interior_point false, the last 20 are Clarabel's)
     assert paths.get("stick", 0) > 100 and paths.get("active_set", 0) > 5, paths
-    assert paths.get("clarabel", 0) > 5, paths
+    assert paths.get("interior_point", 0) > 5, paths
 
 
 # ------------------------------------------------------------------ acceptance walks

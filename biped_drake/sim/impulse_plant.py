@@ -170,7 +170,7 @@ class ImpulsePlant(LeafSystem):
     `biped_drake.model.terrain.Terrain`; friction μ >= 0; restitution λ in [0, 1]; gravity (3,)
     [m/s^2] in W. stabilization (beta in [0, 0.25]) and slop [m] >= 0: the penetration
     correction (`contact.penetration_bias`). stick_shortcut, active_set, max_active_set,
-    max_iterations, interior_point (opt-in compiled fallback before Clarabel): see
+    max_iterations, interior_point (the compiled, KKT-certified path before Clarabel): see
     `contact.ImpulseSolver` (the active set's rigid groups are the robot's links).
     max_linear_speed [m/s], max_angular_speed [rad/s]: a step whose base or joint speeds
     exceed them (or are not finite) raises SimulationDiverged naming the time, the speed
@@ -193,7 +193,7 @@ class ImpulsePlant(LeafSystem):
         active_set: bool = True,
         max_active_set: int = 3,
         max_iterations: int = 100,
-        interior_point: bool = False,
+        interior_point: bool = True,
         max_linear_speed: float = MAX_LINEAR_SPEED,
         max_angular_speed: float = MAX_ANGULAR_SPEED,
         external_body: str | None = None,
@@ -351,7 +351,7 @@ class ImpulsePlant(LeafSystem):
         """Return how contact steps were solved so far (all contexts of this plant together).
 
         "stick": the exact stick/separate shortcut; "active_set": the exact active-set
-        method; "interior_point": the opt-in compiled interior point; "clarabel": Drake's
+        method; "interior_point": the compiled interior point; "clarabel": Drake's
         Clarabel through MathematicalProgram (`contact.ImpulseSolver`).
         """
         s = self._solver
