@@ -26,6 +26,7 @@ from pydrake.systems.analysis import Simulator
 from biped_drake import build_walking_diagram, contact, run_walk
 from biped_drake.config import WalkConfig
 from biped_drake.model.terrain import Flat
+from biped_drake.walking.run import collect_log
 
 PLANTS = ["impulse", "drake"]  # the paper's simulator and MultibodyPlant (SAP), issue 6
 DURATION = 10.0  # [s] every acceptance walk (the metrics window: its last 5 s)
@@ -198,7 +199,7 @@ def test_interior_point_option_reaches_the_plant():
 
     2 s of the default walk (standing, then the first steps: the feet's landings and
     lift-offs are the steps the exact shortcuts do not certify) with the option on uses the
-    compiled interior point; with it off (the default) those steps go to Clarabel.
+    compiled interior point (the default); with it off those steps go to Clarabel.
     """
     counts = {}
     for flag in (False, True):
@@ -211,6 +212,24 @@ def test_interior_point_option_reaches_the_plant():
     assert counts[False]["interior_point"] == 0 and counts[False]["clarabel"] > 0
     assert counts[True]["interior_point"] > 0
     assert counts[True]["clarabel"] < counts[False]["clarabel"]
+
+
+@pytest.mark.parametrize("plant", ["impulse", "drake"])
+def test_bare_simulator_starts_from_the_standing_pose(plant):
+    """Simulator(wd.diagram) with no set_state walks as run_walk: the plant's default state
+    is the setup's standing pose at rest, so the logged states agree bitwise."""
+    config = WalkConfig(duration=0.3, plant=plant, verify_every=0)
+    wd = build_walking_diagram(config)
+    sim = Simulator(wd.diagram)
+    x0, v0 = wd.plant.get_state(wd.plant.GetMyContextFromRoot(sim.get_context()))
+    np.testing.assert_array_equal(x0, wd.setup.x0)
+    np.testing.assert_array_equal(v0, 0.0)
+    sim.AdvanceTo(config.duration)
+    log = collect_log(wd, sim.get_context())
+    result = run_walk(config)
+    assert result.outcome == "completed"
+    for key in ("t", "x", "v"):
+        np.testing.assert_array_equal(log[key], result.log[key])
 
 
 def test_diagram_has_no_algebraic_loop():

@@ -500,7 +500,8 @@ class DrakePlant(Diagram):
     relaxation_time tau_d [s] >= 0 (None: from restitution) of each contact point;
     sphere_radius [m] > 0; joint_limits: enforce the model's joint position limits (default
     False, as ImpulsePlant); near_rigid_threshold: SAP's beta >= 0; external_body: the link
-    the "external_force" input acts on (default the base).
+    the "external_force" input acts on (default the base); initial_configuration: the
+    default state's paper configuration x (default the model's zero configuration), at rest.
     """
 
     def __init__(
@@ -519,6 +520,7 @@ class DrakePlant(Diagram):
         near_rigid_threshold: float = 1.0,
         terrain_extent=EXTENT,
         external_body: str | None = None,
+        initial_configuration=None,
     ):
         super().__init__()
         h = _positive("time_step", time_step, "s")
@@ -570,6 +572,11 @@ class DrakePlant(Diagram):
             for i, ((R_WG, p_WG), size) in enumerate(ground_boxes)
         ]  # boxes, not a HalfSpace (module docstring): their union is the ground
         mbp.Finalize()
+        if initial_configuration is not None:
+            q0, _ = robot.to_drake(
+                robot.check_x(initial_configuration), np.zeros(robot.num_velocities)
+            )
+            mbp.SetDefaultPositions(q0)
         _filter_collisions(mbp, scene_graph, robot, point_of_geometry, spheres, ground)
         self._check_same_model(mbp, robot, path)
         _export_inputs(builder, mbp, robot, path, body_name)

@@ -176,6 +176,8 @@ class ImpulsePlant(LeafSystem):
     exceed them (or are not finite) raises SimulationDiverged naming the time, the speed
     and the likely cause (torques too large, time step too coarse); never garbage states.
     external_body: the link the "external_force" input acts on (default the base).
+    initial_configuration: the default state's configuration x (default the neutral one,
+    `RobotModel.neutral_configuration`), at rest.
     """
 
     def __init__(
@@ -197,6 +199,7 @@ class ImpulsePlant(LeafSystem):
         max_linear_speed: float = MAX_LINEAR_SPEED,
         max_angular_speed: float = MAX_ANGULAR_SPEED,
         external_body: str | None = None,
+        initial_configuration=None,
     ):
         super().__init__()
         if not hasattr(robot, "dynamics_terms") or not hasattr(robot, "contact_links"):
@@ -244,7 +247,10 @@ class ImpulsePlant(LeafSystem):
         self.max_angular_speed = float(max_angular_speed)
         self.external_body = body
         self._resolve(robot)
-        self._declare(robot)
+        x0 = robot.neutral_configuration()
+        if initial_configuration is not None:
+            x0 = robot.check_x(initial_configuration)
+        self._declare(robot, x0)
 
     def _resolve(self, robot) -> None:
         """Resolve the index arrays and work arrays of the step (once, not per step)."""
@@ -292,10 +298,9 @@ class ImpulsePlant(LeafSystem):
         self._sl_points = slice(4 * mc, 7 * mc)
         self._sl_centers = slice(7 * mc, 7 * mc + 3 * nf)
 
-    def _declare(self, robot) -> None:
-        """Declare the state, the ports and the periodic step (DESIGN "Public API")."""
+    def _declare(self, robot, x0) -> None:
+        """Declare the state (default [x0; 0]), the ports and the periodic step."""
         mc, nf = self._mc, self._nf
-        x0 = robot.neutral_configuration()
         self._state_index = self.DeclareDiscreteState(
             np.concatenate([x0, np.zeros(robot.num_velocities)])
         )

@@ -51,13 +51,13 @@ class WalkingDiagram:
     terrain: object = None  # the world's biped_drake.model.terrain.Terrain
 
 
-def make_plant(config: WalkConfig, robot: RobotModel, terrain=None):
+def make_plant(config: WalkConfig, robot: RobotModel, terrain=None, initial_configuration=None):
     """Return the plant of config.plant: "impulse" (the paper's, default) or "drake" (SAP).
 
     Both have the same ports (inputs "joint_torque", "external_force"; outputs "state",
     "foot_wrenches", "contact_impulses", "contact_active") and set_state(context, x, v), on
     the world of config.terrain (or the given Terrain); the external force acts on the
-    pushes' body (default the base).
+    pushes' body (default the base); its default state is initial_configuration at rest.
     """
     c = config.contact
     terrain = config.terrain_model() if terrain is None else terrain
@@ -68,13 +68,14 @@ def make_plant(config: WalkConfig, robot: RobotModel, terrain=None):
         return ImpulsePlant(
             robot, time_step=config.time_step, terrain=terrain, friction=c.friction,
             restitution=c.restitution, interior_point=c.interior_point, external_body=body,
+            initial_configuration=initial_configuration,
         )  # fmt: skip
     if config.plant == "drake":
         from biped_drake.sim.drake_plant import DrakePlant
 
         return DrakePlant(
             robot, time_step=config.time_step, friction=c.friction, restitution=c.restitution,
-            terrain=terrain, external_body=body,
+            terrain=terrain, external_body=body, initial_configuration=initial_configuration,
         )  # fmt: skip
     raise ConfigError("plant", f"must be 'impulse' or 'drake', got {config.plant!r}")
 
@@ -150,7 +151,7 @@ def build_walking_diagram(
     robot = setup.robot
     terrain = config.terrain_model()
     builder = DiagramBuilder()
-    plant = builder.AddSystem(make_plant(config, robot, terrain))
+    plant = builder.AddSystem(make_plant(config, robot, terrain, setup.x0))
     plant.set_name("plant")
     planner, posture, legs = _add_controllers(builder, config, setup)
     _connect_loop(builder, plant, planner, posture, legs)
