@@ -54,8 +54,11 @@ def _summary(out: Path) -> dict:
 FALLS = [  # (id, argv builder, latest fall time [s] seen + margin)
     ("start_time_0", lambda d: ["--config", _yaml(d, "gait: {start_time: 0.0}\n")], 2.0),
     ("friction_0.01", lambda d: ["--config", _yaml(d, "contact: {friction: 0.01}\n")], 2.0),
-    ("v0.6_T0.5", lambda d: ["--velocity", "0.6", "--step-period", "0.5"], 4.0),
-    ("v0.6_T0.3", lambda d: ["--velocity", "0.6", "--step-period", "0.3"], 4.0),
+    # pushes 10-16x the smallest that topples (README's push map): falls within 0.3 s. (A
+    # command out of range, e.g. 0.6 m/s, also fails, but chaotically: as a fall at 2.7-3.3
+    # s or as joint speeds that diverge, depending on rounding; not a reliable case here.)
+    ("push_lateral_20Ns", lambda d: ["--push", "1.0,0,-200,0,0.1"], 2.0),
+    ("push_sagittal_15Ns", lambda d: ["--push", "1.0,150,0,0,0.1"], 2.0),
 ]
 
 
