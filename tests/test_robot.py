@@ -404,3 +404,32 @@ def test_memoized_dynamics_follow_the_state(robot):
         x[12:] += rng.normal(size=robot.num_joints) * 0.1  # x changed in place
         x[0:3] += rng.normal(size=3)
         assert np.array_equal(robot.mass_matrix(x, robot.kinematics(x)), fresh(x, v, g)[0])
+
+
+def test_body_clearance_matches_brute_force_over_the_probe_shapes(robot):
+    """body_clearance equals the minimum over the probes of a brute-force lowest point: a
+    sphere's center z minus its radius, a disk's 3600 rim points sampled (rim sampling
+    error <= r (1 - cos(pi/3600)) ~ 4e-7 r, hence the 1e-7 m tolerance), on random states."""
+    if robot.probe_links.size == 0:
+        pytest.skip("model without body probes")
+    angles = np.linspace(0.0, 2.0 * np.pi, 3600, endpoint=False)
+    for x, _, _ in states(robot, seed=3):
+        kin = robot.kinematics(x)
+        lowest = []
+        for j, link in enumerate(robot.probe_links):
+            R, p = kin.R_WL[link], kin.p_WL[link]
+            c = p + R @ robot.probe_p_L[j]
+            a = R @ robot.probe_axis_L[j]
+            r = robot.probe_radius[j]
+            if not a.any():
+                lowest.append(c[2] - r)
+                continue
+            e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(a, e1)
+            rim = c + r * (np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2)
+            lowest.append(rim[:, 2].min())
+        j = int(np.argmin(lowest))
+        clearance, link = robot.body_clearance(kin)
+        assert abs(clearance - lowest[j]) < 1e-7
+        assert link == robot.link_names[robot.probe_links[j]]

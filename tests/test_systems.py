@@ -310,3 +310,17 @@ def test_planner_acts_only_before_step_starts(setup):
             acted.append(n)
     starts = [s.step_start_tick(k) - 1 for k in range(3)]
     assert acted == starts and fp.num_decisions == 3
+
+
+def test_vectorized_commands_equal_the_scalar_command(setup):
+    """WalkingReference.commands(t) (the log's com_ref) equals command(t) sample by sample,
+    across the initial quintic, its join with the gait orbit and the walk (to 1e-15 m: the
+    vectorized transcendental functions may round differently in the last bit)."""
+    ref = setup.reference
+    t = np.concatenate([np.linspace(0.0, 10.0, 997), [ref.t_join, np.nextafter(ref.t_join, 0)]])
+    P, V, A = ref.commands(t)
+    for i, ti in enumerate(t):
+        p, v, a = ref.command(ti)
+        np.testing.assert_allclose(P[i], p, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(V[i], v, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(A[i], a, rtol=0, atol=1e-13)

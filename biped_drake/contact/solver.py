@@ -163,14 +163,23 @@ class ImpulseSolver:
             d, self.tolerance, self._mu_cone, self._mu_dual, self.shortcut, ws, v_plus, f_C,
             f_W,
         )  # fmt: skip
-        L, GT, _, v_free, q, Q, target, R_WC, _ = ws
         if up:
             f_W = f_C  # flat ground: the local frames are W
-        if status == 1:
-            self.num_stick += 1
-            return ImpulseResult(f_W, f_C, v_plus, target.copy(), "stick", 0)
         if status < 0:
             raise ValueError("H must be symmetric positive definite (Cholesky failed)")
+        method, iterations = self._after_setup(status, up, tol, ws, groups, p_W, v_plus, f_C, f_W)
+        return ImpulseResult(f_W, f_C, v_plus, ws[6].copy(), method, iterations)
+
+    def _after_setup(self, status, up, tol, ws, groups, p_W, v_plus, f_C, f_W) -> tuple:
+        """Return (method, iterations) after `_setup_and_stick`'s status 0 or 1: count an
+        accepted shortcut (1), else solve the problem set up in ws by the active set, the
+        compiled interior point and Clarabel in turn and fill v_plus, f_C, f_W (Eq 66)."""
+        if status == 1:
+            self.num_stick += 1
+            return "stick", 0
+        L, GT, _, v_free, q, Q, target, R_WC, _ = ws
+        d = self._dim
+        m = target.shape[0]
         f = None
         method = "clarabel"
         iterations = 0
@@ -194,7 +203,7 @@ class ImpulseSolver:
         if f is None:
             f, iterations = self._clarabel(Q, q, m, d)
         _finish(L, GT, v_free, f, R_WC, up, d, v_plus, f_C, f_W)  # Eq 66
-        return ImpulseResult(f_W, f_C, v_plus, target.copy(), method, iterations)
+        return method, iterations
 
     # ------------------------------------------------------------------ Clarabel
     def _program(self, m: int):

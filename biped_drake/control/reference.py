@@ -39,14 +39,7 @@ class WalkingReference:
         # The command at every tick up to the start (the posture target before walking), in
         # one vectorized evaluation: rows of [p, v, a] (T, 3, 3) by tick index.
         t = np.arange(schedule.start_ticks + 1) * schedule.time_step
-        pva = np.zeros((t.size, 3, 3))
-        pva[:, 0, 2] = self.z_c
-        early = t < self.t_join
-        for rows, fn in ((early, lambda ts: self.initial(ts[:, None])), (~early, gait.reference)):
-            if rows.any():
-                for j, z in enumerate(fn(t[rows])):
-                    pva[rows, j, :2] = np.asarray(z, dtype=float).reshape(-1, 2)
-        self._command_ticks = pva
+        self._command_ticks = np.stack(self.commands(t), axis=1)
 
     def initial(self, t: float):
         """Return (p, v, a) (2,) of the initial COM movement (quintic) at t < t_join."""
@@ -63,6 +56,22 @@ class WalkingReference:
             np.array([v[0], v[1], 0.0]),
             np.array([a[0], a[1], 0.0]),
         )
+
+    def commands(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the commanded COM (p, v, a) (T, 3) each at the times t (T,) [s] (vectorized
+        `command`, equal to it to rounding)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        pva = np.zeros((3, t.size, 3))
+        pva[0, :, 2] = self.z_c
+        early = t < self.t_join
+        for rows, fn in (
+            (early, lambda ts: self.initial(ts[:, None])),
+            (~early, self.gait.reference),
+        ):
+            if rows.any():
+                for j, z in enumerate(fn(t[rows])):
+                    pva[j, rows, :2] = np.asarray(z, dtype=float).reshape(-1, 2)
+        return pva[0], pva[1], pva[2]
 
     def posture_target(self, t: float, plan: np.ndarray):
         """Return the posture controller's COM target (p, v, a) (3,) each at t [s].

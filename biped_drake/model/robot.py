@@ -22,6 +22,7 @@ from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from biped_drake._jit import kernel
 from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY_W, Kinematics
 from biped_drake.model.tree import tree_from_plant
@@ -66,6 +67,37 @@ def _vector(name: str, value, size: int) -> np.ndarray:
         bad = np.nonzero(~np.isfinite(arr))[0].tolist()
         raise ValueError(f"{name} must be finite, got non-finite entries at {bad}")
     return arr
+
+
+@kernel
+def _lowest_probe_points(R_WL, p_WL, links, p_L, axis_L, radius, p_W, r_eff):
+    """Fill p_W (m,3) [m] with each probe's lowest point in W and r_eff (m,) with its radius.
+
+    A sphere probe (axis 0): its center p_WL + R_WL p_L and its radius. A disk probe (unit
+    axis a_L, radius r): the rim point lowest along z, the center minus r along the in-plane
+    "up" u = e_z - a_z a (normalized; a horizontal disk: any rim point, the center), radius 0.
+    """
+    for j in range(links.shape[0]):
+        i = links[j]
+        a = np.zeros(3)
+        c = np.empty(3)
+        for r in range(3):
+            c[r] = p_WL[i, r] + R_WL[i, r, 0] * p_L[j, 0] + R_WL[i, r, 1] * p_L[j, 1]
+            c[r] += R_WL[i, r, 2] * p_L[j, 2]
+            a[r] = R_WL[i, r, 0] * axis_L[j, 0] + R_WL[i, r, 1] * axis_L[j, 1]
+            a[r] += R_WL[i, r, 2] * axis_L[j, 2]
+        if a[0] == 0.0 and a[1] == 0.0 and a[2] == 0.0:  # a sphere
+            r_eff[j] = radius[j]
+            for r in range(3):
+                p_W[j, r] = c[r]
+            continue
+        r_eff[j] = 0.0
+        u0, u1, u2 = -a[2] * a[0], -a[2] * a[1], 1.0 - a[2] * a[2]
+        norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+        s = radius[j] / norm if norm > 1e-9 else 0.0
+        p_W[j, 0] = c[0] - s * u0
+        p_W[j, 1] = c[1] - s * u1
+        p_W[j, 2] = c[2] - s * u2
 
 
 def _freeze(*arrays) -> None:
@@ -238,6 +270,7 @@ class RobotModel:
         self.probe_p_L = np.array(centers, dtype=float).reshape(-1, 3)
         self.probe_radius = np.array(radii, dtype=float)
         self.probe_axis_L = np.array(axes, dtype=float).reshape(-1, 3)
+        self._probe_work = (np.empty((len(links), 3)), np.empty(len(links)))  # body_clearance
 
     @staticmethod
     def _sole(name, link, R_WL, R_LG, p_LG, half) -> Foot:
@@ -365,9 +398,10 @@ class RobotModel:
         g = GRAVITY_W if gravity is None else np.asarray(gravity, dtype=float)
         memo = self._memo
         key = x.tobytes()
-        if key == memo["x"]:
+        if key == memo["x"] and memo["H"] is not None:
             kin = memo["kin"]
-            return kin, self.mass_matrix(x, kin), self.bias(x, v, kin, g)
+            return kin, memo["H"], self.bias(x, v, kin, g)
+        # new x, or only its kinematics known (e.g. the fall monitor's): one pass for all
         kin, H, b = dynamics.dynamics_terms(self.tree, x, v, g)
         _freeze(kin.R_WL, kin.p_WL, kin.S, kin.p_WCm, kin.I_Wo, H, b)
         memo.update(x=key, kin=kin, H=H, b_key=v.tobytes() + g.tobytes(), b=b)
@@ -437,19 +471,14 @@ class RobotModel:
         a `biped_drake.model.terrain.Terrain`, default flat ground z = 0); (inf, "") without
         probes.
         """
-        if self.probe_links.size == 0:
+        n = self.probe_links.size
+        if n == 0:
             return math.inf, ""
-        R = kin.R_WL[self.probe_links]
-        p = kin.p_WL[self.probe_links] + np.einsum("mij,mj->mi", R, self.probe_p_L)
-        a = np.einsum("mij,mj->mi", R, self.probe_axis_L)  # disk axes in W (0: spheres)
-        disk = np.any(a != 0.0, axis=1)
-        radius = np.where(disk, 0.0, self.probe_radius)
-        # the disk's rim point lowest along z: its center minus r along the in-plane "up"
-        up = np.array([0.0, 0.0, 1.0]) - a[:, 2:3] * a
-        norm = np.linalg.norm(up, axis=1, keepdims=True)
-        p = p - np.where(disk[:, None] & (norm > 1e-9), self.probe_radius[:, None] * up, 0.0) / (
-            np.where(norm > 1e-9, norm, 1.0)
-        )
+        p, radius = self._probe_work
+        _lowest_probe_points(
+            kin.R_WL, kin.p_WL, self.probe_links, self.probe_p_L, self.probe_axis_L,
+            self.probe_radius, p, radius,
+        )  # fmt: skip
         phi = p[:, 2] if terrain is None else terrain.phi(p)
         gap = phi - radius
         j = int(np.argmin(gap))

@@ -29,6 +29,9 @@ def _save(fig, path) -> Path:
     """Save fig as PNG to path (parents created) and return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    # tight_layout leaves a placeholder layout engine, which makes savefig draw the figure
+    # once more (without rendering) before rendering it: the layout is done, skip that.
+    fig.set_layout_engine(None)
     fig.savefig(path, dpi=120)
     return path
 

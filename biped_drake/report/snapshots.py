@@ -24,19 +24,21 @@ def convex_hull_2d(points) -> np.ndarray:
     P = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)  # sorted by x, then y
     if len(P) <= 2:
         return P
+    pts = P.tolist()  # Python floats: the loop below is ~10x faster than on numpy rows
 
     def half(seq):
         out = []
         for p in seq:
+            px, py = p
             while len(out) >= 2:
-                a, b = out[-2], out[-1]
-                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 0:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (py - ay) - (by - ay) * (px - ax) > 0:
                     break
                 out.pop()
             out.append(p)
         return out
 
-    lower, upper = half(P), half(P[::-1])
+    lower, upper = half(pts), half(pts[::-1])
     return np.array(lower[:-1] + upper[:-1])
 
 
@@ -120,8 +122,10 @@ def plot_snapshots(
     nearest sample); default: count instants spread evenly from the first to the last sample.
     outlines: robot_outlines(robot) if already computed. ground_height [m]: the ground line.
     """
+    from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon
+
+    from biped_drake.report.figures import _save
 
     t = np.asarray(log["t"], dtype=float).reshape(-1)
     X = np.asarray(log["x"], dtype=float)
@@ -169,10 +173,14 @@ def plot_snapshots(
         ax.axhspan(bottom, g, color="0.85", lw=0)
         ax.axhline(g, color="0.3", lw=0.8)
         # Painter's order: far (large y, the robot's left) first, near (right side) on top.
-        for _, hull, rgba in sorted(items, key=lambda it: -it[0]):
-            face = rgba[:3]
-            edge = tuple(0.55 * c for c in face)
-            ax.add_patch(Polygon(hull, closed=True, fc=face, ec=edge, lw=0.4, alpha=rgba[3]))
+        # One collection (drawn in order) instead of a patch per shape: the same pixels.
+        order = sorted(items, key=lambda it: -it[0])
+        faces = [(*rgba[:3], rgba[3]) for _, _, rgba in order]
+        edges = [(*(0.55 * c for c in rgba[:3]), rgba[3]) for _, _, rgba in order]
+        shapes_k = PolyCollection([hull for _, hull, _ in order], closed=True, facecolors=faces,
+                                  edgecolors=edges, linewidths=0.4, joinstyle="miter",
+                                  capstyle="butt")  # fmt: skip
+        ax.add_collection(shapes_k, autolim=False)
         if com is not None:
             ax.plot(com[i, 0], com[i, 2], "o", ms=3.5, color="tab:orange", mec="k", mew=0.4)
         ax.set_xlim(xc - half, xc + half)
@@ -188,7 +196,4 @@ def plot_snapshots(
             ax.tick_params(labelleft=False)
     fig.suptitle("Snapshots of the walk, side view (cf. paper Fig. 7)", fontsize="medium")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    return path
+    return _save(fig, path)

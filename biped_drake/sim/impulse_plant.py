@@ -55,7 +55,8 @@ from pydrake.systems.framework import BasicVector, DiscreteStateIndex, LeafSyste
 
 from biped_drake import contact
 from biped_drake._jit import kernel
-from biped_drake.model.dynamics import GRAVITY
+from biped_drake.contact.solver import _setup_and_stick
+from biped_drake.model.dynamics import GRAVITY, _point_jacobians_kernel
 from biped_drake.model.legs import sole_jacobian_into
 from biped_drake.model.terrain import Flat, Terrain
 from biped_drake.sim.divergence import (
@@ -140,6 +141,109 @@ def _flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, acti
             active[n] = j
             n += 1
     return n
+
+
+@kernel
+def _flat_contact_step(
+    H,
+    v,
+    dfb,
+    R_WL,
+    p_WL,
+    mask,
+    S,
+    links,
+    p_L,
+    radius,
+    height,
+    slop,
+    beta_h,
+    restitution,
+    d,
+    tolerance,
+    mu_cone,
+    mu_dual,
+    shortcut,
+    p_WC,
+    phi,
+    active,
+    v_plus,
+):  # pragma: no cover - compiled
+    """The flat-ground contact step up to the stick/separate shortcut, in one call.
+
+    `_flat_contact_points`, then for the n active points their Jacobians
+    (`dynamics.point_jacobians`), the penetration bias (`contact.penetration_bias`) and
+    `contact.solver._setup_and_stick` on a fresh workspace (normals +z). Returns (status,
+    n, tol, J, bias, ws, f_C): status 2 no active point (nothing else computed), else that
+    of `_setup_and_stick` (1: v_plus (nv,) and f_C (n,3) [N s] hold the certified step).
+    """
+    n = _flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, active)
+    nv = H.shape[0]
+    r = d * n
+    ws = (
+        np.zeros((nv, nv)),
+        np.zeros((r, nv)),
+        np.zeros(nv, dtype=np.int64),
+        np.zeros(nv),
+        np.zeros(r),
+        np.zeros((r, r)),
+        np.zeros(n),
+        np.zeros((n, 3, 3)),
+        np.zeros(r),
+    )
+    f_C = np.empty((n, 3))
+    bias = np.empty(n)
+    if n == 0:
+        return 2, n, 0.0, np.zeros((0, 3, nv)), bias, ws, f_C
+    idx = active[:n]
+    points = np.empty((n, 3))
+    on = np.empty(n, dtype=np.int64)
+    n_W = np.zeros((n, 3))
+    for i in range(n):
+        j = idx[i]
+        on[i] = links[j]
+        for a in range(3):
+            points[i, a] = p_WC[j, a]
+        n_W[i, 2] = 1.0
+        bias[i] = (-slop - phi[j]) * beta_h  # contact.penetration_bias
+    J = _point_jacobians_kernel(mask, S, on, points)
+    f_W = np.empty((n, 3))
+    status, _, tol = _setup_and_stick(
+        H,
+        J,
+        n_W,
+        v,
+        dfb,
+        bias,
+        restitution,
+        d,
+        tolerance,
+        mu_cone,
+        mu_dual,
+        shortcut,
+        ws,
+        v_plus,
+        f_C,
+        f_W,
+    )
+    return status, n, tol, J, bias, ws, f_C
+
+
+@kernel
+def _record_contact(info, idx, f_W, p_WC):  # pragma: no cover - compiled
+    """Write the step's contact results into info (`ImpulsePlant`'s layout for mc = len(p_WC)
+    candidate points): the impulses f_W (n,3) [N s] of the active points idx (n,) at
+    [0, 3 mc) (zero elsewhere), their flags at [3 mc, 4 mc), the points p_WC [m] after."""  # noqa: D205
+    mc = p_WC.shape[0]
+    info[:] = 0.0
+    for i in range(idx.shape[0]):
+        j = idx[i]
+        for a in range(3):
+            info[3 * j + a] = f_W[i, a]
+        info[3 * mc + j] = 1.0
+    for j in range(mc):
+        for a in range(3):
+            info[4 * mc + 3 * j + a] = p_WC[j, a]
 
 
 @kernel
@@ -462,34 +566,57 @@ class ImpulsePlant(LeafSystem):
     def _velocity_step(self, kin, H, v, dfb, info) -> np.ndarray:
         """Return v(t+h): the impulse problem's v_+ (Eqs 66-71) or, without contact, Eq 48;
         write the step's contact results into info."""
+        if self._mc and self._flat:
+            return self._flat_velocity_step(kin, H, v, dfb, info)
         info[:] = 0.0
         idx = ()
         if self._mc:
-            if self._flat:  # flat ground: phi = z - r - height, n = +z (one compiled pass)
-                n_act = _flat_contact_points(
-                    kin.R_WL, kin.p_WL, self._links, self._p_L3, self._radius, self._height,
-                    self._p_WC, self._phi, self._active,
-                )  # fmt: skip
-                idx = self._active[:n_act]
-                phi, n_W, p_WC = self._phi, None, self._p_WC
-            else:
-                # candidate points (box vertices, sphere centers) in W
-                centers = np.empty((self._mc, 3))
-                _link_points(kin.R_WL, kin.p_WL, self._links, self._p_L3, centers)
-                phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
-                idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
+            # candidate points (box vertices, sphere centers) in W
+            centers = np.empty((self._mc, 3))
+            _link_points(kin.R_WL, kin.p_WL, self._links, self._p_L3, centers)
+            phi, n_W, p_WC = contact.contact_geometry(self.terrain, centers, self._radius)
+            idx = np.flatnonzero(phi <= 0.0)  # active: touching or penetrating
         if not len(idx):
             return v + np.linalg.solve(H, dfb)  # Eq 48 without contact
         f_W, v_next = self._contact(kin, H, v, dfb, idx, phi, n_W, p_WC)
         info[self._sl_impulse].reshape(-1, 3)[idx] = f_W
         info[self._sl_active][idx] = 1.0
         info[self._sl_points] = p_WC.ravel()
+        self._record_centers(kin, info)
+        return v_next
+
+    def _flat_velocity_step(self, kin, H, v, dfb, info) -> np.ndarray:
+        """`_velocity_step` on flat ground: phi = z - r - height, n = +z; one compiled call
+        up to the stick/separate shortcut (`_flat_contact_step`), the solver's further
+        methods (`contact.ImpulseSolver`) only when it does not certify the step."""
+        solver = self._solver
+        v_next = np.empty(self._nv)
+        status, n, tol, J, bias, ws, f_C = _flat_contact_step(
+            H, v, dfb, kin.R_WL, kin.p_WL, kin.mask, kin.S, self._links, self._p_L3,
+            self._radius, self._height, self._slop, self._beta_h, solver.restitution,
+            solver._dim, solver.tolerance, solver._mu_cone, solver._mu_dual, solver.shortcut,
+            self._p_WC, self._phi, self._active, v_next,
+        )  # fmt: skip
+        if status == 2:
+            info[:] = 0.0
+            return v + np.linalg.solve(H, dfb)  # Eq 48 without contact
+        if status < 0:
+            raise ValueError("H must be symmetric positive definite (Cholesky failed)")
+        idx = self._active[:n]
+        groups = self._links.take(idx)  # each link is a rigid group (contact.ImpulseSolver)
+        p = self._p_WC.take(idx, axis=0) if status != 1 else None
+        solver._after_setup(status, True, tol, ws, groups, p, v_next, f_C, f_C)
+        _record_contact(info, idx, f_C, self._p_WC)  # flat: the local frames are W
+        self._record_centers(kin, info)
+        return v_next
+
+    def _record_centers(self, kin, info) -> None:
+        """Write the feet's sole centers (W) into info when the points do not give them."""
         if self._center_weights is None and self._nf:
             R = kin.R_WL[self._foot_links]
             info[self._sl_centers] = (
                 kin.p_WL[self._foot_links] + (R @ self._foot_center_L[:, :, None])[:, :, 0]
             ).ravel()
-        return v_next
 
     def _diverged(self, t: float, v, i: int, tau) -> None:
         """Raise SimulationDiverged for the speed v[i] beyond its bound at time t [s]."""

@@ -313,13 +313,12 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     Wf = logs["foot_wrenches"].data().T
     T = len(t)
     com = np.empty((T, 3))
-    com_ref = np.empty((T, 3))
+    com_ref = setup.reference.commands(t)[0]
     feet = {RIGHT: np.empty((T, 3)), LEFT: np.empty((T, 3))}
     yaw = {RIGHT: np.empty(T), LEFT: np.empty(T)}  # sole yaw about world z [rad]
     for i in range(T):
         kin = robot.kinematics(X[i])
         com[i] = dynamics.center_of_mass(robot.tree, kin)
-        com_ref[i] = setup.reference.command(t[i])[0]
         for side, leg in setup.legs.items():
             R_WS, feet[side][i] = robot.foot_pose(kin, leg.foot)
             yaw[side][i] = np.arctan2(R_WS[1, 0], R_WS[0, 0])
