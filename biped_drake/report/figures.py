@@ -1,7 +1,8 @@
 """The paper's figures of a walking run (Figs 8-9), the forces figure, and write_figures.
 
 matplotlib's object API only (no pyplot, no global backend change: ``Figure.savefig``
-renders with Agg). Input: the log dict of `biped_drake.report.metrics`.
+renders with Agg), imported on the first figure. Input: the log dict of
+`biped_drake.report.metrics`.
 
 Imports: numpy, matplotlib, biped_drake.report (metrics, results, snapshots).
 """
@@ -15,7 +16,13 @@ import numpy as np
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
 from biped_drake.report.metrics import SOLE_SIZE, check_log, runs, sole_corners, touchdowns
 
-__all__ = ["plot_com", "plot_forces", "plot_zmp", "push_intervals", "write_figures"]
+__all__ = [
+    "plot_com",
+    "plot_forces",
+    "plot_zmp",
+    "push_intervals",
+    "write_figures",
+]
 
 
 def _figure(*args, **kwargs):
@@ -40,7 +47,7 @@ _COLORS = {RIGHT: "tab:red", LEFT: "tab:blue"}
 
 
 def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
-    """Save Fig. 8: the ZMP path over the footprints at touchdown, top view (x, y [m])."""
+    """Return path, where Fig. 8 is saved: the ZMP over the footprints, top view (x, y [m])."""
     from matplotlib.patches import Patch, Polygon
 
     L = check_log(log)
@@ -95,6 +102,25 @@ def push_intervals(L) -> list[tuple[float, float, np.ndarray]]:
     return [(float(t[a]), float(t[min(b, t.size - 1)]), F[a, 3:]) for a, b in runs(on)]
 
 
+def _vspans(ax, spans, color, alpha: float) -> None:
+    """Shade the time intervals [(a, b)] of spans on ax, full height: like one ax.axvspan
+    (lw=0) per interval, as a single collection (far fewer artists to draw)."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import to_rgba
+
+    if not spans:
+        return
+    verts = [[(a, 0.0), (b, 0.0), (b, 1.0), (a, 1.0)] for a, b in spans]  # axvspan's order
+    rgba = to_rgba(color, alpha)
+    shade = PolyCollection(verts, closed=True, facecolors=[rgba], edgecolors=[rgba],
+                           linewidths=0.0, transform=ax.get_xaxis_transform(which="grid"),
+                           joinstyle="miter", capstyle="butt")  # fmt: skip
+    ax.add_collection(shade, autolim=False)
+    xs = np.asarray(spans, dtype=float).reshape(-1)
+    ax.update_datalim(np.column_stack([xs, np.zeros_like(xs)]), updatey=False)
+    ax.autoscale_view(scaley=False)
+
+
 def _mark_pushes(ax, L, label: bool = True) -> None:
     """Shade the pushes of the log on a time axis, labelled with their force [N]."""
     for k, (a, b, f) in enumerate(push_intervals(L)):
@@ -105,7 +131,7 @@ def _mark_pushes(ax, L, label: bool = True) -> None:
 
 
 def plot_com(log, path, *, inset: tuple[float, float] | None = None) -> Path:
-    """Save Fig. 9: COM x, y [m] vs time [s] with the reference (a-b), magnified (c-d)."""
+    """Return path, where Fig. 9 is saved: COM x, y [m] and reference vs t [s], magnified."""
     L = check_log(log)
     t, com, ref = L["t"], L["com"], L["com_ref"]
     t0, t1 = inset if inset is not None else _inset_window(L)
@@ -137,7 +163,7 @@ def plot_com(log, path, *, inset: tuple[float, float] | None = None) -> Path:
 
 
 def plot_forces(log, path) -> Path:
-    """Save the normal force f_z [N] of each foot vs time [s], support phases shaded."""
+    """Return path, where each foot's normal force f_z [N] vs t [s] is saved (phases shaded)."""
     from matplotlib.patches import Patch
 
     L = check_log(log)
@@ -147,8 +173,8 @@ def plot_forces(log, path) -> Path:
     shade = {DOUBLE: ("0.6", "double support"), RIGHT: ("tab:red", "right support")}
     shade[LEFT] = ("tab:blue", "left support")
     for code, (color, _) in shade.items():
-        for a, b in runs(s == code):
-            ax.axvspan(t[a], t[min(b, t.size - 1)], color=color, alpha=0.12, lw=0)
+        spans = [(t[a], t[min(b, t.size - 1)]) for a, b in runs(s == code)]
+        _vspans(ax, spans, color, 0.12)
     _mark_pushes(ax, L)
     ax.plot(t, L["wrench_right"][:, 2], color="tab:red", lw=1.0, label="right foot f_z")
     ax.plot(t, L["wrench_left"][:, 2], color="tab:blue", lw=1.0, label="left foot f_z")

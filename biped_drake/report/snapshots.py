@@ -4,7 +4,8 @@
 file) in a side view, one panel per instant, from the paper state `log["x"]` of the results
 folder's log. The geometry is projected onto the x-z plane of W (seen from -y, the robot's
 right side) and each shape is drawn as the convex hull of its projected outline, nearer
-shapes on top.
+shapes on top. It is `snapshot_panels` (the robot's kinematics: numbers) then
+`draw_snapshots` (matplotlib), so that write_figures can draw in a forked worker process.
 """
 
 from __future__ import annotations
@@ -16,7 +17,13 @@ import numpy as np
 
 _log = logging.getLogger(__name__)
 
-__all__ = ["convex_hull_2d", "plot_snapshots", "robot_outlines"]
+__all__ = [
+    "convex_hull_2d",
+    "draw_snapshots",
+    "plot_snapshots",
+    "robot_outlines",
+    "snapshot_panels",
+]
 
 
 def convex_hull_2d(points) -> np.ndarray:
@@ -115,18 +122,27 @@ def robot_outlines(robot, model_file=None) -> list[tuple[int, np.ndarray, tuple]
 def plot_snapshots(
     log, path, robot, *, times=None, count: int = 8, outlines=None, ground_height: float = 0.0
 ) -> Path:
-    """Save Fig. 7: side views (x, z [m]) of the robot at several instants t [s] of the log.
+    """Return path, where Fig. 7 is saved: side views (x, z [m]) of the robot at instants t [s].
 
     log: a dict (or log.npz) with "t" (T,) [s] and "x" (T, 12+N) paper configurations, and
     optionally "com" (T, 3) [m] (drawn as a dot). times: the instants [s] (each snapped to the
     nearest sample); default: count instants spread evenly from the first to the last sample.
     outlines: robot_outlines(robot) if already computed. ground_height [m]: the ground line.
     """
-    from matplotlib.collections import PolyCollection
-    from matplotlib.figure import Figure
+    panels = snapshot_panels(
+        log, robot, times=times, count=count, outlines=outlines, ground_height=ground_height
+    )
+    return draw_snapshots(panels, path)
 
-    from biped_drake.report.figures import _save
 
+def snapshot_panels(
+    log, robot, *, times=None, count: int = 8, outlines=None, ground_height: float = 0.0
+) -> dict:
+    """Return what draw_snapshots draws (numbers only: no robot, no matplotlib object).
+
+    The arguments are plot_snapshots'. The robot's kinematics run here, so that the drawing
+    can happen in another process.
+    """
     t = np.asarray(log["t"], dtype=float).reshape(-1)
     X = np.asarray(log["x"], dtype=float)
     if t.size == 0 or X.ndim != 2 or X.shape[0] != t.size:
@@ -145,7 +161,7 @@ def plot_snapshots(
             raise ValueError(f"times must lie in the log's [{t[0]:g}, {t[-1]:g}] s")
         idx = np.abs(t[None, :] - times[:, None]).argmin(axis=1)
     outlines = robot_outlines(robot) if outlines is None else outlines
-    com = np.asarray(log["com"], dtype=float) if "com" in log else None
+    com = np.asarray(log["com"], dtype=float)[idx][:, [0, 2]] if "com" in log else None
 
     shapes = []  # per snapshot: [(depth y, hull (k, 2), rgba)]
     for i in idx:
@@ -155,20 +171,30 @@ def plot_snapshots(
             p_W = kin.p_WL[link] + p_L @ kin.R_WL[link].T
             items.append((float(p_W[:, 1].mean()), convex_hull_2d(p_W[:, [0, 2]]), rgba))
         shapes.append(items)
+    return {"t": t[idx], "shapes": shapes, "com": com, "ground_height": float(ground_height)}
+
+
+def draw_snapshots(panels, path) -> Path:
+    """Return path, where the snapshots of panels (from snapshot_panels) are saved as PNG."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+
+    from biped_drake.report.figures import _save
+
+    shapes, com, g = panels["shapes"], panels["com"], panels["ground_height"]
     lo = min(h[:, 1].min() for items in shapes for _, h, _ in items)
     hi = max(h[:, 1].max() for items in shapes for _, h, _ in items)
     spans = [np.concatenate([h[:, 0] for _, h, _ in items]) for items in shapes]
     width = max(float(xs.max() - xs.min()) for xs in spans)  # the widest snapshot [m]
     half = 0.5 * width + 0.04  # [m] each panel's half width around the robot
-    g = float(ground_height)
     top = max(hi, g) + 0.05
     bottom = min(lo, g) - 0.05
 
-    n = len(idx)
+    n = len(shapes)
     aspect = (top - bottom) / (2 * half)
     fig = Figure(figsize=(min(1.7 * n, 16.0), min(1.7 * n, 16.0) / n * aspect + 0.9))
     axes = fig.subplots(1, n, squeeze=False)[0]
-    for k, (ax, i, items, xs) in enumerate(zip(axes, idx, shapes, spans, strict=True)):
+    for k, (ax, items, xs) in enumerate(zip(axes, shapes, spans, strict=True)):
         xc = 0.5 * (xs.min() + xs.max())
         ax.axhspan(bottom, g, color="0.85", lw=0)
         ax.axhline(g, color="0.3", lw=0.8)
@@ -177,16 +203,16 @@ def plot_snapshots(
         order = sorted(items, key=lambda it: -it[0])
         faces = [(*rgba[:3], rgba[3]) for _, _, rgba in order]
         edges = [(*(0.55 * c for c in rgba[:3]), rgba[3]) for _, _, rgba in order]
-        shapes_k = PolyCollection([hull for _, hull, _ in order], closed=True, facecolors=faces,
-                                  edgecolors=edges, linewidths=0.4, joinstyle="miter",
-                                  capstyle="butt")  # fmt: skip
-        ax.add_collection(shapes_k, autolim=False)
+        robot_k = PolyCollection([hull for _, hull, _ in order], closed=True, facecolors=faces,
+                                 edgecolors=edges, linewidths=0.4, joinstyle="miter",
+                                 capstyle="butt")  # fmt: skip
+        ax.add_collection(robot_k, autolim=False)
         if com is not None:
-            ax.plot(com[i, 0], com[i, 2], "o", ms=3.5, color="tab:orange", mec="k", mew=0.4)
+            ax.plot(com[k, 0], com[k, 1], "o", ms=3.5, color="tab:orange", mec="k", mew=0.4)
         ax.set_xlim(xc - half, xc + half)
         ax.set_ylim(bottom, top)
         ax.set_aspect("equal", adjustable="box")  # keeps the limits set above
-        ax.set_title(f"t = {t[i]:.2f} s", fontsize="small")
+        ax.set_title(f"t = {panels['t'][k]:.2f} s", fontsize="small")
         ax.set_xlabel("x [m]", fontsize="small")
         ax.tick_params(labelsize="x-small")
         ax.locator_params(axis="x", nbins=3)
