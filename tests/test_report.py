@@ -592,3 +592,104 @@ def test_zmp_of_point_forces_is_their_fz_weighted_center():
     Z = report.zmp(np.stack([feet, feet]), np.stack([W, np.zeros((2, 6))]), hgt)
     np.testing.assert_allclose(Z[0], expected, atol=1e-12)
     assert np.all(np.isnan(Z[1]))
+
+
+# --- write_figures in worker processes ----------------------------------------------------------
+
+fork_only = pytest.mark.skipif(
+    report.figures.default_workers(2) < 2, reason="needs fork and 2 cores for worker processes"
+)
+
+
+def robot_log(robot, duration=3.0):
+    """Return synthetic_log with x sized for robot (upright base, zero joints): snapshots too."""
+    return synthetic_log(duration=duration, n_joints=robot.num_positions - 12)
+
+
+def png_pixels(path):
+    """Return the RGBA pixels of a PNG."""
+    from matplotlib.image import imread
+
+    return imread(path)
+
+
+@fork_only
+def test_parallel_figures_equal_the_serial_ones(tmp_path, robot):
+    """In worker processes write_figures writes the same files, pixel for pixel, in order."""
+    log = robot_log(robot)
+    serial = report.write_figures(log, tmp_path / "serial", robot, workers=1)
+    parallel = report.write_figures(log, tmp_path / "parallel", robot, workers=2)
+    names = [*report.FIGURES, "snapshots.png"]
+    assert [p.name for p in serial] == [p.name for p in parallel] == names
+    assert all(p.parent == tmp_path / "parallel" for p in parallel)
+    assert sorted(q.name for q in (tmp_path / "parallel").iterdir()) == sorted(names)
+    for a, b in zip(serial, parallel, strict=True):
+        np.testing.assert_array_equal(png_pixels(a), png_pixels(b))
+
+
+@pytest.mark.parametrize("workers", [1, pytest.param(2, marks=fork_only)])
+def test_a_failing_figure_is_an_error_naming_it(tmp_path, monkeypatch, workers):
+    """A figure that raises is a FigureError naming it and the cause; the others are written."""
+
+    def broken(log, path):
+        raise ValueError("no COM today")
+
+    monkeypatch.setattr(report.figures, "plot_com", broken)
+    with pytest.raises(report.figures.FigureError, match=r"com\.png.*ValueError.*no COM today"):
+        report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=workers)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["forces.png", "zmp.png"]
+
+
+@fork_only
+def test_a_dead_worker_is_an_error_not_a_missing_figure(tmp_path, monkeypatch):
+    """A worker process that dies while drawing makes write_figures raise FigureError."""
+    import os
+
+    parent = os.getpid()
+
+    def dies(log, path):
+        if os.getpid() != parent:  # never end the test process itself
+            os._exit(3)
+        raise RuntimeError("ran in the test process")
+
+    monkeypatch.setattr(report.figures, "plot_forces", dies)
+    with pytest.raises(report.figures.FigureError, match="worker process died") as err:
+        report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=2)
+    assert "forces.png" in str(err.value).split(" not written")[0]
+    assert not (tmp_path / "forces.png").exists()
+
+
+def test_failing_snapshots_name_the_figure(tmp_path, robot):
+    """A log that does not fit the robot: FigureError naming snapshots.png; the rest written."""
+    with pytest.raises(report.figures.FigureError, match=r"snapshots\.png.*columns"):
+        report.write_figures(synthetic_log(duration=3.0), tmp_path, robot)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(report.FIGURES)
+
+
+@fork_only
+def test_figures_are_drawn_here_when_fork_fails(tmp_path, monkeypatch, caplog):
+    """If no worker can be forked the figures are drawn in this process, with a warning."""
+    import os
+
+    def no_fork():
+        raise OSError("Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    paths = report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=2)
+    assert [p.name for p in paths] == list(report.FIGURES)
+    assert all(p.is_file() for p in paths)
+    assert "cannot fork" in caplog.text
+
+
+def test_workers_default_and_without_fork(tmp_path, monkeypatch):
+    """default_workers is 1..jobs; without fork write_figures draws here, whatever workers."""
+    import multiprocessing
+
+    assert 1 <= report.figures.default_workers(4) <= 4
+    assert report.figures.default_workers(1) == 1
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=0)
+    monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    assert report.figures.default_workers(4) == 1
+    paths = report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=3)
+    assert [p.name for p in paths] == list(report.FIGURES)

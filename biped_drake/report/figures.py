@@ -2,13 +2,15 @@
 
 matplotlib's object API only (no pyplot, no global backend change: ``Figure.savefig``
 renders with Agg), imported on the first figure. Input: the log dict of
-`biped_drake.report.metrics`.
+`biped_drake.report.metrics`. write_figures draws the figures in forked worker processes
+(one per core), the same PNGs as one after the other.
 
 Imports: numpy, matplotlib, biped_drake.report (metrics, results, snapshots).
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +18,11 @@ import numpy as np
 from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
 from biped_drake.report.metrics import SOLE_SIZE, check_log, runs, sole_corners, touchdowns
 
+_log = logging.getLogger(__name__)
+
 __all__ = [
+    "FigureError",
+    "default_workers",
     "plot_com",
     "plot_forces",
     "plot_zmp",
@@ -213,17 +219,140 @@ def plot_forces(log, path) -> Path:
     return _save(fig, path)
 
 
-def write_figures(log, out_dir, robot=None) -> list[Path]:
-    """Write zmp.png, com.png, forces.png (and snapshots.png given the robot); return paths."""
+class FigureError(RuntimeError):
+    """A figure of write_figures could not be written (the message names it)."""
+
+
+_JOBS = []  # in a worker process of write_figures: its jobs (inherited at the fork)
+
+
+def _set_jobs(jobs) -> None:
+    """Store jobs in a worker process (a ProcessPoolExecutor initializer)."""
+    _JOBS[:] = jobs
+
+
+def _run_job_at(k: int):
+    """Return the path of the k-th stored job, drawn in this worker process."""
+    _, fn, args = _JOBS[k]
+    return fn(*args)
+
+
+def _can_fork() -> bool:
+    """Return True if this process may fork worker processes (not a daemon, fork exists)."""
+    import multiprocessing
+
+    # Without fork each worker would import matplotlib again (slower than drawing here);
+    # a daemonic process (e.g. a multiprocessing pool's worker) may not have children.
+    return (
+        "fork" in multiprocessing.get_all_start_methods()
+        and not multiprocessing.current_process().daemon
+    )
+
+
+def default_workers(jobs: int = 4) -> int:
+    """Return the worker processes write_figures uses by default for jobs figures."""
+    import os
+
+    if not _can_fork():
+        return 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(jobs, cores or 1))
+
+
+def _run_serial(jobs, failed: list) -> list:
+    """Return the paths of the jobs drawn here, one after the other; failures go to failed."""
+    results = []
+    for name, fn, args in jobs:
+        try:
+            results.append(fn(*args))
+        except Exception as err:  # reported by the caller, naming the figure
+            failed.append((name, err))
+    return results
+
+
+def _run_parallel(jobs, workers: int, failed: list) -> list | None:
+    """Return the paths of the jobs drawn in workers forked processes (failures go to
+    failed), or None if no process could be forked (nothing drawn)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # fork: the workers inherit matplotlib's import and the jobs (closures and the log are
+    # not pickled); only the results (paths) and exceptions come back.
+    context = multiprocessing.get_context("fork")
+    order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 0.0))
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_set_jobs,
+                               initargs=(jobs,))  # fmt: skip
+    with pool:
+        try:  # the first submit forks the workers
+            futures = {k: pool.submit(_run_job_at, k) for k in order}
+        except OSError as err:  # e.g. no memory or processes left for a fork
+            _log.warning("figures drawn one after the other: cannot fork workers (%s)", err)
+            pool.shutdown(wait=True, cancel_futures=True)
+            return None
+        results = []
+        for k, (name, _, _) in enumerate(jobs):
+            try:
+                results.append(futures[k].result())
+            except Exception as err:  # reported by the caller, naming the figure
+                failed.append((name, err))
+    return results
+
+
+def _raise_failed(failed) -> None:
+    """Raise FigureError for [(figure name, exception)], naming the figures and the cause."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    raised = [(name, err) for name, err in failed if not isinstance(err, BrokenProcessPool)]
+    lost = [name for name, err in failed if isinstance(err, BrokenProcessPool)]
+    if raised:
+        name, err = raised[0]
+        others = [n for n, _ in raised[1:]] + lost
+        more = f" (also not written: {', '.join(others)})" if others else ""
+        raise FigureError(f"{name} not written: {type(err).__name__}: {err}{more}") from err
+    err = failed[0][1]
+    raise FigureError(f"{', '.join(lost)} not written: a worker process died ({err})") from err
+
+
+_ORDER = ("zmp.png", "com.png", "forces.png", "snapshots.png")  # write_figures' order
+# Relative drawing times: the longest are started first (the last to start is a short one).
+_COST = {"snapshots.png": 4.0, "com.png": 3.0, "zmp.png": 1.5, "forces.png": 1.0}
+
+
+def write_figures(log, out_dir, robot=None, *, workers: int | None = None) -> list[Path]:
+    """Return the paths of zmp.png, com.png, forces.png (snapshots.png given the robot) written.
+
+    The figures are drawn in workers processes (forked; default: default_workers(), one per
+    figure up to the cores; 1, or where fork is unavailable: in this process, one after the
+    other); the PNGs are the same either way. A figure that cannot be drawn raises
+    FigureError naming it (after the others are written).
+    """
     out = Path(out_dir)
     L = check_log(log)
-    paths = [
-        plot_zmp(L, out / "zmp.png"),
-        plot_com(L, out / "com.png"),
-        plot_forces(L, out / "forces.png"),
+    jobs = [
+        ("zmp.png", plot_zmp, (L, out / "zmp.png")),
+        ("com.png", plot_com, (L, out / "com.png")),
+        ("forces.png", plot_forces, (L, out / "forces.png")),
     ]
+    failed = []  # [(figure name, exception)]
     if robot is not None:
-        from biped_drake.report.snapshots import plot_snapshots
+        from biped_drake.report.snapshots import draw_snapshots, snapshot_panels
 
-        paths.append(plot_snapshots(L, out / "snapshots.png", robot))
-    return paths
+        try:  # the robot's kinematics here; the drawing may go to a worker
+            panels = snapshot_panels(L, robot)
+        except Exception as err:
+            failed.append(("snapshots.png", err))
+        else:
+            jobs.append(("snapshots.png", draw_snapshots, (panels, out / "snapshots.png")))
+    workers = default_workers(len(jobs)) if workers is None else int(workers)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    results = None
+    if workers > 1 and len(jobs) > 1 and _can_fork():
+        import matplotlib.figure  # noqa: F401  (once here, not in each worker)
+
+        results = _run_parallel(jobs, min(workers, len(jobs)), failed)
+    if results is None:
+        results = _run_serial(jobs, failed)
+    if failed:
+        _raise_failed(sorted(failed, key=lambda f: _ORDER.index(f[0])))
+    return results
