@@ -37,7 +37,6 @@ import tempfile
 import time
 import types
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 
@@ -83,9 +82,18 @@ class Impl:
     def write(self, log, out: Path, robot, serial: bool = False) -> list:
         """Run this implementation's write_figures (workers=1 if serial); return its paths."""
         kwargs = {"workers": 1} if serial and self.parallel else {}
-        # write_figures imports biped_drake.report.snapshots: give it this one's module.
-        with mock.patch.dict(sys.modules, {"biped_drake.report.snapshots": self.snapshots}):
+        # write_figures imports biped_drake.report.snapshots: give it this one's module
+        # (only that entry of sys.modules is swapped: modules imported meanwhile stay).
+        key = "biped_drake.report.snapshots"
+        saved = sys.modules.get(key)
+        sys.modules[key] = self.snapshots
+        try:
             return self.figures.write_figures(log, out, robot, **kwargs)
+        finally:
+            if saved is None:
+                del sys.modules[key]
+            else:
+                sys.modules[key] = saved
 
 
 def this_impl() -> Impl:
