@@ -693,3 +693,39 @@ def test_workers_default_and_without_fork(tmp_path, monkeypatch):
     assert report.figures.default_workers(4) == 1
     paths = report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=3)
     assert [p.name for p in paths] == list(report.FIGURES)
+
+
+@fork_only
+def test_started_figure_workers_write_the_same_figures_and_ignore_ctrl_c(tmp_path, robot):
+    """FigureWorkers started ahead (as run_walk does before the walk) write the same PNGs as
+    drawing here; its workers ignore SIGINT (the parent handles Ctrl-C) and stop on close."""
+    import os
+    import signal
+
+    log = robot_log(robot)
+    serial = report.write_figures(log, tmp_path / "serial", robot, workers=1)
+    with report.figures.FigureWorkers(2) as workers:
+        pids = list(workers.pool._processes)
+        assert len(pids) == 2
+        for pid in pids:
+            os.kill(pid, signal.SIGINT)  # a Ctrl-C reaches the whole process group
+        ahead = report.write_figures(log, tmp_path / "ahead", robot, workers=workers)
+    assert workers.pool is None
+    assert [p.name for p in ahead] == [p.name for p in serial]
+    for a, b in zip(serial, ahead, strict=True):
+        np.testing.assert_array_equal(png_pixels(a), png_pixels(b))
+    for pid in pids:  # stopped and reaped by close()
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+
+
+def test_figure_workers_without_fork_draw_here(tmp_path, monkeypatch):
+    """Where fork is unavailable FigureWorkers has no pool and write_figures draws here."""
+    import multiprocessing
+
+    monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    workers = report.figures.FigureWorkers(2)
+    assert workers.pool is None
+    paths = report.write_figures(synthetic_log(duration=3.0), tmp_path, workers=workers)
+    assert [p.name for p in paths] == list(report.FIGURES)
+    workers.close()

@@ -414,3 +414,14 @@ def test_replay_only_meshcat_is_quiet(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "listening" not in proc.stderr + proc.stdout
     assert (tmp_path / "r" / "replay.html").stat().st_size > 100_000
+
+
+def test_a_run_with_figures_leaves_no_worker_processes(tmp_path):
+    """run_walk starts its figure workers before the walk and stops them when it returns:
+    the figures are written and no child process is left."""
+    import multiprocessing
+
+    result = diagram.run_walk(WalkConfig(duration=0.25, verify_every=0), tmp_path / "r")
+    assert result.outcome == "completed"
+    assert {*report.FIGURES, "snapshots.png"} <= {p.name for p in (tmp_path / "r").iterdir()}
+    assert multiprocessing.active_children() == []

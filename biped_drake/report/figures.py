@@ -10,6 +10,7 @@ Imports: numpy, matplotlib, biped_drake.report (metrics, results, snapshots).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 from pathlib import Path
 
@@ -22,6 +23,7 @@ _log = logging.getLogger(__name__)
 
 __all__ = [
     "FigureError",
+    "FigureWorkers",
     "default_workers",
     "plot_com",
     "plot_forces",
@@ -298,6 +300,98 @@ def _run_parallel(jobs, workers: int, failed: list) -> list | None:
     return results
 
 
+def _warm_worker() -> None:
+    """Initialize a pre-started figure worker: ignore Ctrl-C (the parent process handles it
+    and shuts the workers down) and import matplotlib's figure and Agg modules."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+    import matplotlib.patches  # noqa: F401
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ignore SIGINT inside (main thread only; elsewhere nothing changes): processes forked
+    inside inherit the disposition."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ready() -> bool:
+    return True
+
+
+def _draw(fn, args):
+    """Return fn(*args) (a figure job sent to a pre-started worker, pickled)."""
+    return fn(*args)
+
+
+class FigureWorkers:
+    """Figure worker processes started ahead of write_figures (a context manager).
+
+    Started before a simulation, the workers import matplotlib on another core while the
+    walk runs, and write_figures(..., workers=this) then only sends them the log and the
+    jobs (pickled). workers: the number of processes (default: `default_workers`); where
+    they cannot be forked, `pool` is None and write_figures draws the figures here.
+    """
+
+    def __init__(self, workers: int | None = None):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        n = default_workers() if workers is None else int(workers)
+        self.pool = None
+        if n < 2 or not _can_fork():
+            return
+        context = multiprocessing.get_context("fork")
+        pool = ProcessPoolExecutor(n, mp_context=context, initializer=_warm_worker)
+        with _sigint_ignored():  # the workers ignore Ctrl-C from their first instruction
+            try:  # n submits at once fork the n workers now
+                for _ in range(n):
+                    pool.submit(_ready)
+            except OSError as err:  # e.g. no memory or processes left for a fork
+                _log.warning("figures drawn one after the other: cannot fork workers (%s)", err)
+                pool.shutdown(wait=False, cancel_futures=True)
+                return
+        self.pool = pool
+
+    def close(self) -> None:
+        """Stop the workers (idempotent)."""
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _run_on(pool, jobs, failed: list) -> list:
+    """Return the paths of the jobs drawn by a started pool (failures go to failed)."""
+    order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 0.0))
+    futures = {k: pool.submit(_draw, jobs[k][1], jobs[k][2]) for k in order}
+    results = []
+    for k, (name, _, _) in enumerate(jobs):
+        try:
+            results.append(futures[k].result())
+        except Exception as err:  # reported by the caller, naming the figure
+            failed.append((name, err))
+    return results
+
+
 def _raise_failed(failed) -> None:
     """Raise FigureError for [(figure name, exception)], naming the figures and the cause."""
     from concurrent.futures.process import BrokenProcessPool
@@ -318,13 +412,13 @@ _ORDER = ("zmp.png", "com.png", "forces.png", "snapshots.png")  # write_figures'
 _COST = {"snapshots.png": 4.0, "com.png": 3.0, "zmp.png": 1.5, "forces.png": 1.0}
 
 
-def write_figures(log, out_dir, robot=None, *, workers: int | None = None) -> list[Path]:
+def write_figures(log, out_dir, robot=None, *, workers=None) -> list[Path]:
     """Return the paths of zmp.png, com.png, forces.png (snapshots.png given the robot) written.
 
     The figures are drawn in workers processes (forked; default: default_workers(), one per
     figure up to the cores; 1, or where fork is unavailable: in this process, one after the
-    other); the PNGs are the same either way. A figure that cannot be drawn raises
-    FigureError naming it (after the others are written).
+    other; or a started `FigureWorkers`); the PNGs are the same either way. A figure that
+    cannot be drawn raises FigureError naming it (after the others are written).
     """
     out = Path(out_dir)
     L = check_log(log)
@@ -343,11 +437,16 @@ def write_figures(log, out_dir, robot=None, *, workers: int | None = None) -> li
             failed.append(("snapshots.png", err))
         else:
             jobs.append(("snapshots.png", draw_snapshots, (panels, out / "snapshots.png")))
+    results = None
+    if isinstance(workers, FigureWorkers):
+        pool = workers.pool
+        workers = 1  # no pool (it could not fork): here, one after the other
+        if pool is not None:
+            results = _run_on(pool, jobs, failed)
     workers = default_workers(len(jobs)) if workers is None else int(workers)
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    results = None
-    if workers > 1 and len(jobs) > 1 and _can_fork():
+    if results is None and workers > 1 and len(jobs) > 1 and _can_fork():
         import matplotlib.figure  # noqa: F401  (once here, not in each worker)
 
         results = _run_parallel(jobs, min(workers, len(jobs)), failed)

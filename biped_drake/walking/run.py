@@ -29,6 +29,7 @@ from biped_drake.gait import DOUBLE, LEFT, NONE, RIGHT
 from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.robot import RobotModel
+from biped_drake.report.figures import FigureWorkers
 from biped_drake.report.metrics import SUPPORT_LOAD, zmp
 from biped_drake.viz.meshcat import make_meshcat
 from biped_drake.walking.diagram import WalkingDiagram, build_walking_diagram
@@ -184,6 +185,19 @@ def run_walk(
     out = Path(out_dir) if out_dir is not None else None
     if out is not None and report.holds_results(out) and not overwrite:
         raise FileExistsError(f"{out} holds another run's results (pass overwrite=True)")
+    # The figure workers start now: they import matplotlib on another core during the walk.
+    workers = FigureWorkers() if out is not None and figures else None
+    try:
+        return _run(config, out, progress, wd, robot, figures, overwrite, workers)
+    finally:
+        if workers is not None:
+            workers.close()
+
+
+def _run(config, out, progress, wd, robot, figures, overwrite, workers) -> WalkResult:
+    """run_walk's body (its figure workers started, or None)."""
+    from biped_drake import report
+
     if wd is None:
         # Every walk with a results folder is recorded for the offline replay; --meshcat also
         # serves the live view on Drake's default port.
@@ -225,6 +239,7 @@ def run_walk(
             write_run(
                 result, config, robot=setup.robot, visualization=wd.visualization,
                 figures=figures, overwrite=overwrite, interrupts=interrupted,
+                figure_workers=workers,
             )  # fmt: skip
     if outcome != "completed":
         _log.info("walk %s at t = %.3f s: %s", outcome, end, reason)
@@ -240,6 +255,7 @@ def write_run(
     figures: bool = True,
     overwrite: bool = False,
     interrupts: _Interrupts | None = None,
+    figure_workers=None,
 ) -> dict:
     """Write result's results folder (result.out_dir); return {file name: Path}.
 
@@ -247,7 +263,8 @@ def write_run(
     config.yaml (for a WalkConfig); traceback.txt for a failure; replay.html when given the
     run's visualization; the figures (snapshots.png given the robot) when asked. overwrite:
     first remove a previous run's files from the folder. A SIGINT counted by interrupts
-    while writing stops after the summary, which then says "interrupted".
+    while writing stops after the summary, which then says "interrupted". figure_workers:
+    started `report.figures.FigureWorkers` to draw the figures (default: forked here).
     """
     from biped_drake import report
 
@@ -267,7 +284,7 @@ def write_run(
     if visualization is not None:
         steps.append(lambda: visualization.save_replay(out / "replay.html"))
     if figures:
-        steps.append(lambda: report.write_figures(result.log, out, robot))
+        steps.append(lambda: report.write_figures(result.log, out, robot, workers=figure_workers))
     for write in steps:
         if stop.count > before:
             break
