@@ -137,6 +137,8 @@ class GaitConfig:
     first_support: str = "right"  # foot that supports the first step: "right" or "left"
     ramp_steps: int = 3  # the step length ramps up to v T over this many steps (0: none)
     disturbance_gain: float = 0.5  # DIPM disturbance estimate filter gain (0: the paper's)
+    adaptation: bool = False  # step adjustment every control period (False: the paper's)
+    max_foot_speed: float = 1.0  # [m/s] how fast the step adjustment may move a landing point
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -179,6 +181,9 @@ class GaitConfig:
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 20:
             raise ConfigError(p + "ramp_steps", f"must be an integer in [0, 20], got {n!r}")
         _in_range(p + "disturbance_gain", self.disturbance_gain, 0.0, 1.0, hi_open=True)
+        if not isinstance(self.adaptation, bool):
+            raise ConfigError(p + "adaptation", f"must be true or false, got {self.adaptation!r}")
+        _in_range(p + "max_foot_speed", self.max_foot_speed, 0.0, 10.0, lo_open=True, unit="m/s")
 
 
 @dataclass

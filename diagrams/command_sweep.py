@@ -22,7 +22,7 @@ from pathlib import Path
 
 from biped_drake.cli import ScriptParser, nonnegative, positive
 from biped_drake.config import ConfigError
-from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args
+from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args, setup_errors_exit
 from biped_drake.walking.task import config_from_params, walk_task
 
 PLANTS = ("impulse", "drake")
@@ -112,7 +112,8 @@ def main(argv=None) -> int:
         except ConfigError as err:
             parser.error(str(err))
         runs.append(params)
-    result = run_sweep_from_args(runs, walk_task, args)
+    with setup_errors_exit(parser.prog):
+        result = run_sweep_from_args(runs, walk_task, args)
     rows = result.rows
     print(f"{'plant':8s} {'v [m/s]':>8s} {'T [s]':>6s}  {'speed':>7s} {'COM RMS':>8s}"
           f" {'ZMP min':>9s} {'drift':>8s}  result")  # fmt: skip

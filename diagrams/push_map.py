@@ -2,7 +2,7 @@
 """The push map: the largest push the walking robot survives, per gait phase and direction.
 
     python diagrams/push_map.py [--plant impulse] [--step 4] [--resolution 0.25]
-        [--max-impulse 32] [--phases ds 20 50 80] [--directions 8]
+        [--max-impulse 32] [--phases ds 20 50 80] [--directions 8] [--adaptation]
         [--workers N | --scheduler ADDRESS] [--out results/push_map]
 
 The default walk (0.25 m/s, 0.5 s/step) is pushed once at the torso (the base link) for
@@ -16,7 +16,9 @@ within 50 % of the command). Per cell, the survived impulse is found by bisectio
 ">= max"); every walk is one Dask task, each bisection round one sweep over the open cells
 (all rounds on one cluster). Writes results.csv and sweep.json (every walk), push_map.csv (a
 row per cell) and push_map.png (polar maps per phase) in --out; prints the table, the worst
-cell last. Exit status 0, 2 bad arguments, 130 interrupted.
+cell last. --adaptation walks with the step adjustment on (`gait.adaptation`; default: the
+paper's planner). Exit status 0, 2 bad arguments (or an --out folder that holds another
+sweep's runs), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ import numpy as np
 from biped_drake.cli import ScriptParser, positive, positive_int
 from biped_drake.config import WalkConfig
 from biped_drake.model.robot import RobotModel
-from biped_drake.sweep import add_sweep_arguments, run_sweep
+from biped_drake.sweep import add_sweep_arguments, run_sweep, setup_errors_exit
 from biped_drake.walking.task import walk_task
 
 PUSH_DURATION = 0.1  # [s] of each push (the issue: 0.1 s at the torso)
@@ -69,7 +71,7 @@ def push_time(phase: str, step: int) -> float:
     return t_step + g.double_support + float(phase) / 100.0 * (g.step_period - g.double_support)
 
 
-def params_of(cell: Cell, impulse: float, plant: str) -> dict:
+def params_of(cell: Cell, impulse: float, plant: str, adaptation: bool = False) -> dict:
     """Return the walk_task params of one push of the cell."""
     f = impulse / PUSH_DURATION
     a = math.radians(cell.angle)
@@ -78,6 +80,7 @@ def params_of(cell: Cell, impulse: float, plant: str) -> dict:
         "plant": plant,
         "duration": round(cell.t_push + PUSH_DURATION + AFTER, 9),
         "push": f"{cell.t_push:g},{fx:g},{fy:g},0,{PUSH_DURATION:g}",
+        "gait.adaptation": adaptation,
     }
 
 
@@ -103,6 +106,7 @@ def build_parser() -> ScriptParser:
         help="ds (double support) or swing percentages (ds 20 50 80)",
     )  # fmt: skip
     p.add_argument("--directions", type=positive_int, default=8, help="directions (8)")
+    p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     add_sweep_arguments(p, default_out="results/push_map")
     return p
 
@@ -131,7 +135,7 @@ def bisect(cells, args, session) -> list:
         runs = {}
         for c in todo:
             J = c.next_impulse(args.max_impulse)
-            runs[f"{c.phase}/{c.angle:g}/{J:g}"] = params_of(c, J, args.plant)
+            runs[f"{c.phase}/{c.angle:g}/{J:g}"] = params_of(c, J, args.plant, args.adaptation)
         result = run_sweep(
             runs, walk_task, args.out, workers=args.workers, scheduler=args.scheduler,
             retries=args.retries, session=session,
@@ -169,7 +173,7 @@ def write_table(cells, path: Path, cap: float) -> None:
                         f"{c.lo:g}", fell, c.lo >= cap, c.walks])  # fmt: skip
 
 
-def plot(cells, phases, path: Path, cap: float, plant: str) -> Path:
+def plot(cells, phases, path: Path, cap: float, plant: str, label: str = "") -> Path:
     """Save push_map.png: per phase a polar plot of the survived impulse per direction."""
     from matplotlib.figure import Figure
 
@@ -184,7 +188,9 @@ def plot(cells, phases, path: Path, cap: float, plant: str) -> Path:
         ax.set_ylim(0, cap)
         title = "double support" if phase == "ds" else f"{phase} % of swing"
         ax.set_title(f"{title}\nmin {min(c.lo for c in mine):g} N s", fontsize="medium")
-    fig.suptitle(f"Survived push [N s] by direction (0 deg: forward; {plant})", fontsize="medium")
+    fig.suptitle(
+        f"Survived push [N s] by direction (0 deg: forward; {plant}{label})", fontsize="medium"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
@@ -201,7 +207,7 @@ def main(argv=None) -> int:
     from biped_drake.sweep.cluster import open_client
 
     try:
-        with ExitStack() as stack:
+        with setup_errors_exit(parser.prog), ExitStack() as stack:
             session = None
             if args.workers != 0:
                 session = stack.enter_context(
@@ -219,7 +225,9 @@ def main(argv=None) -> int:
         print(f"{c.phase:>6s} {describe(c.angle):>14s}  {at_least}{c.lo:6.2f}"
               f"         ({c.lo / mass:.3f}, {c.walks})")  # fmt: skip
     worst = min(cells, key=lambda c: c.lo)
-    print(f"figure: {plot(cells, args.phases, out / 'push_map.png', args.max_impulse, args.plant)}")
+    label = ", step adjustment" if args.adaptation else ""
+    figure = plot(cells, args.phases, out / "push_map.png", args.max_impulse, args.plant, label)
+    print(f"figure: {figure}")
     print(f"worst cell: {worst.phase} {describe(worst.angle)}: {worst.lo:g} N s "
           f"(dv {worst.lo / mass:.3f} m/s)")  # fmt: skip
     return 0

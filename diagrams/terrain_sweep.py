@@ -2,7 +2,7 @@
 """Blind walks over ground the controller does not know: pass/fail and margin per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
-        [--workers N | --scheduler ADDRESS] [--out results/terrain_sweep]
+        [--adaptation] [--workers N | --scheduler ADDRESS] [--out results/terrain_sweep]
 
 The default walk (0.25 m/s) over each terrain of the families (every feature starts at
 x = 0.8 m, which the robot reaches at about t = 4 s): single steps of -8 to +5 cm, slopes of
@@ -11,8 +11,9 @@ tiles of +-0.5 to +-2 cm over 0.2 m squares. The controller is blind (it assumes
 at z = 0). A walk passes when it completes without a fall and its mean speed over the last
 5 s is at least 80 % of the command; its margins: that speed ratio and the minimum ZMP
 margin. One Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar
-per terrain, by family) in --out and prints the table. Exit status 0 (whatever passed),
-2 bad arguments, 130 interrupted.
+per terrain, by family) in --out and prints the table. --adaptation: the step adjustment on
+(`gait.adaptation`). Exit status 0 (whatever passed), 2 bad arguments (or an --out folder
+that holds another sweep's runs), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 
 from biped_drake.cli import ScriptParser, positive
 from biped_drake.config import WalkConfig
-from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args
+from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args, setup_errors_exit
 from biped_drake.walking.task import walk_task
 
 FAMILIES = {
@@ -46,6 +47,7 @@ def build_parser() -> ScriptParser:
     p = ScriptParser(prog="terrain_sweep.py", description=__doc__.split("\n\n")[0])
     p.add_argument("--plant", choices=("impulse", "drake"), default="impulse")
     p.add_argument("--duration", type=positive, default=10.0, help="simulated s per walk (10)")
+    p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     p.add_argument(
         "--families", nargs="+", choices=list(FAMILIES), default=list(FAMILIES),
         help="terrain families (all)",
@@ -90,11 +92,17 @@ def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
 
 def main(argv=None) -> int:
     """Run the terrain sweep; return the exit status."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     v = WalkConfig().gait.velocity
     specs = [s for fam in args.families for s in FAMILIES[fam]]
-    runs = [{"plant": args.plant, "duration": args.duration, "terrain": s} for s in specs]
-    result = run_sweep_from_args(runs, walk_task, args)
+    runs = [
+        {"plant": args.plant, "duration": args.duration, "terrain": s,
+         "gait.adaptation": args.adaptation}
+        for s in specs
+    ]  # fmt: skip
+    with setup_errors_exit(parser.prog):
+        result = run_sweep_from_args(runs, walk_task, args)
     rows = sorted(result.rows, key=lambda r: specs.index(r["terrain"]))
     print(f"{'terrain':22s} {'result':>7s} {'outcome':>12s} {'speed':>7s} {'ZMP min':>9s}")
     for r in rows:

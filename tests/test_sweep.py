@@ -285,6 +285,44 @@ def test_rerun_skips_finished_rows(tmp_path):
     assert r3.rows == r2.rows  # rows read back from the CSV equal the rows as computed
 
 
+def test_rerun_with_other_parameters_under_the_same_ids_is_refused(tmp_path):
+    """A finished run is reused only when its stored parameters equal the new ones: the same
+    ids with another value (here: a push map cell walked without, then with, adaptation)
+    raise SweepSetupError naming the file, the run and the parameter, before any run."""
+    from biped_drake.sweep import SweepSetupError
+
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    out = tmp_path / "out"
+    runs = {f"c{x}": {"x": x, "fail": 0, "marks": str(marks), "mode": False} for x in range(3)}
+    run_sweep(runs, fail_if, out, workers=0, progress=False)
+    other = {rid: {**p, "mode": True} for rid, p in runs.items()}
+    with pytest.raises(SweepSetupError, match=r"results\.csv holds run 'c0' .*mode: false != true"):
+        run_sweep(other, fail_if, out, workers=0, progress=False)
+    assert calls(marks) == 3
+    again = run_sweep(runs, fail_if, out, workers=0, progress=False)  # same parameters: reused
+    assert (again.done, again.skipped) == (0, 3) and calls(marks) == 3
+
+
+def test_sweep_scripts_refuse_an_unusable_out_folder(tmp_path):
+    """The sweep scripts: an --out folder whose results.csv is not a sweep's is one line on
+    stderr and exit status 2 (the same SweepSetupError as other parameters under the same
+    ids, tested above)."""
+    root = Path(__file__).resolve().parents[1]
+    bogus = tmp_path / "bogus"
+    bogus.mkdir()
+    (bogus / "results.csv").write_text("a,b\n")
+    for script in ("push_map.py", "terrain_sweep.py", "command_sweep.py"):
+        proc = subprocess.run(
+            [sys.executable, str(root / "diagrams" / script), "--workers", "0", "--out",
+             str(bogus)],
+            capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        assert proc.returncode == 2, (script, proc.stderr)
+        assert proc.stderr.count("\n") == 1 and "not a sweep results file" in proc.stderr
+        assert "Traceback" not in proc.stderr
+
+
 def test_identical_cells_on_1_and_2_workers(tmp_path):
     """Identical cells give bitwise identical metrics (tolerance 0) within a sweep, on 1 and
     on 2 workers, and in-process: the engine adds no randomness (seeded numpy walks)."""

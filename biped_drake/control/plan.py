@@ -1,6 +1,7 @@
 """The footstep plan: the layout of the planner's "plan" vector, read by every controller.
 
-The FootstepPlanner (walking/controllers) writes one plan per step, at its touchdown; the
+The FootstepPlanner (walking/controllers) writes one plan per step, at its touchdown (with
+step adjustment, `control.step_adjust`, it moves the landing point until the next one); the
 posture and leg controllers and the Meshcat markers read it. All positions in W [m].
 
 Imports: biped_drake.gait (support codes).
@@ -15,6 +16,7 @@ __all__ = [
     "PLAN_P_LAND",
     "PLAN_P_STANCE",
     "PLAN_P_SWING0",
+    "PLAN_SHIFT",
     "PLAN_SIZE",
     "PLAN_STANCE",
     "PLAN_STEP",
@@ -33,7 +35,8 @@ PLAN_COM0 = slice(11, 17)  # COM position and velocity at the touchdown [m, m/s]
 PLAN_X3 = slice(17, 23)  # DIPM state [p_c, pdot_c, p_g] (x rows, then y) at the touchdown
 PLAN_U = slice(23, 25)  # the landing command given at the touchdown (x, y) [m]
 PLAN_W_HAT = slice(25, 31)  # estimated constant step disturbance of Eq 38 (x, then y)
-PLAN_SIZE = 31
+PLAN_SHIFT = slice(31, 33)  # the command's shift by the step adjustments so far (x, y) [m]
+PLAN_SIZE = 33
 
 
 def other(side: int) -> int:

@@ -6,12 +6,26 @@ errors, exit status 2), and ``run_sweep_from_args`` runs a sweep with them. Impo
 from __future__ import annotations
 
 import argparse
+import contextlib
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from biped_drake.sweep.engine import RunFn, SweepResult, run_sweep
+from biped_drake.sweep.results import SweepSetupError
 
-__all__ = ["add_sweep_arguments", "run_sweep_from_args"]
+__all__ = ["add_sweep_arguments", "run_sweep_from_args", "setup_errors_exit"]
+
+
+@contextlib.contextmanager
+def setup_errors_exit(prog: str):
+    """Inside, a `SweepSetupError` or an OSError (the results folder cannot be used) prints
+    'prog: error: ...' on one line and exits with status 2 (no traceback)."""
+    try:
+        yield
+    except (SweepSetupError, OSError) as err:
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def _count(text: str) -> int:

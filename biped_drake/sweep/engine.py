@@ -19,7 +19,12 @@ from pathlib import Path
 from typing import Any
 
 from biped_drake.sweep.progress import Progress
-from biped_drake.sweep.results import ResultsTable, package_versions, write_sweep_json
+from biped_drake.sweep.results import (
+    ResultsTable,
+    SweepSetupError,
+    package_versions,
+    write_sweep_json,
+)
 from biped_drake.sweep.task import RESERVED_COLUMNS, format_reason, run_task
 from biped_drake.sweep.values import flatten, to_plain
 
@@ -324,6 +329,12 @@ def run_sweep(
         columns.extend(k for k in flatten(params) if k not in columns)
     table = ResultsTable(out / "results.csv", columns)
     finished = table.ids()
+    for rid, params in todo_all:  # a finished run is reused only with the same parameters
+        if rid in finished and (diff := table.mismatch(rid, flatten(params))):
+            raise SweepSetupError(
+                f"{table.path} holds run {rid!r} with other parameters ({diff}); give "
+                "another --out folder (or remove it) to run this sweep"
+            )
     todo = [(rid, p) for rid, p in todo_all if rid not in finished]
     earlier = {rid: table.row(rid) for rid, _ in todo_all if rid in finished}
     counts = Counter(row["outcome"] for row in earlier.values())

@@ -18,7 +18,12 @@ from typing import Any
 
 from biped_drake.sweep.values import format_cell, parse_cell
 
-__all__ = ["ResultsTable", "package_versions", "write_sweep_json"]
+__all__ = ["ResultsTable", "SweepSetupError", "package_versions", "write_sweep_json"]
+
+
+class SweepSetupError(ValueError):
+    """A sweep cannot start with its results folder (the message names the file and why)."""
+
 
 VERSIONED = ("dask", "distributed", "numpy", "biped_drake", "drake")
 
@@ -81,6 +86,16 @@ class ResultsTable:
         """Return the ids of the rows in the file."""
         return set(self._raw)
 
+    def mismatch(self, run_id: str, params: Mapping[str, Any]) -> str | None:
+        """Return 'name: stored != new' for the first of the flat params whose cell in the
+        stored row of run_id differs from the value's (None when they all agree)."""
+        stored = self._raw[run_id]
+        for name, value in params.items():
+            new = format_cell(value)
+            if stored.get(name, "") != new:
+                return f"{name}: {stored.get(name, '') or '(none)'} != {new or '(none)'}"
+        return None
+
     def row(self, run_id: str) -> dict[str, Any]:
         """Return the row of ``run_id`` with its cells parsed back to values (empty -> None)."""
         return {name: parse_cell(text) for name, text in self._raw[run_id].items()}
@@ -115,7 +130,7 @@ class ResultsTable:
                 return
             fixed = ("id", "outcome", "reason", "wall_time", "worker")
             if any(name not in header for name in fixed) or header[0] != "id":
-                raise ValueError(
+                raise SweepSetupError(
                     f"{self.path} is not a sweep results file (header {header[:6]}...); "
                     "give another --out folder"
                 )

@@ -25,6 +25,7 @@ arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -37,6 +38,7 @@ from biped_drake.control.plan import (
     PLAN_P_LAND,
     PLAN_P_STANCE,
     PLAN_P_SWING0,
+    PLAN_SHIFT,
     PLAN_SIZE,
     PLAN_STANCE,
     PLAN_STEP,
@@ -47,6 +49,12 @@ from biped_drake.control.plan import (
 )
 from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
+from biped_drake.control.step_adjust import (
+    StepLimits,
+    adjusted_landing,
+    capture_point,
+    landing_error,
+)
 from biped_drake.control.swing import swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
@@ -105,7 +113,15 @@ class RobotState:
 
 
 class FootstepPlanner(LeafSystem):
-    """Once per step, the DIPM landing point of the next swing foot (Eq 39)."""
+    """Once per step, the DIPM landing point of the next swing foot (Eq 39); with step
+    adjustment, that point re-solved every control period until the touchdown.
+
+    adjustment: None (the paper's planner) or a `StepAdjustment` (`control.step_adjust`):
+    the landing point moves by the capture-point error carried to the touchdown, within the
+    swing foot's reach and speed, and the DIPM then plans in the command shifted by the
+    adjustments made so far (the walk goes on from where the pushed robot landed instead of
+    stepping back to the original line).
+    """
 
     def __init__(
         self,
@@ -116,12 +132,14 @@ class FootstepPlanner(LeafSystem):
         initial_plan: np.ndarray,
         ground_height: float = 0.0,
         disturbance_gain: float = 0.0,
+        adjustment: StepAdjustment | None = None,
     ):
         super().__init__()
         if not 0.0 <= disturbance_gain < 1.0:
             raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
         self.disturbance_gain = float(disturbance_gain)
         self.robot, self.legs, self.schedule, self.planner = robot, legs, schedule, planner
+        self.adjustment = adjustment
         self.rs = RobotState(robot)
         self.ground_height = float(ground_height)
         self.state_port = self.DeclareVectorInputPort(
@@ -129,15 +147,24 @@ class FootstepPlanner(LeafSystem):
         )
         self._plan = self.DeclareDiscreteState(BasicVector(np.asarray(initial_plan, float)))
         ticks = TickPhases(schedule)
+        h = schedule.time_step
         if ticks.binary_exact():  # only the ticks before step starts (exact event times)
             for period, offset in ticks.step_events():
-                h = schedule.time_step
                 self.DeclarePeriodicDiscreteUpdateEvent(period * h, offset * h, self._update)
         else:  # every tick; acts on the tick before a step start
-            self.DeclarePeriodicDiscreteUpdateEvent(schedule.time_step, 0.0, self._update)
+            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
+        if adjustment is not None:
+            self.DeclarePeriodicDiscreteUpdateEvent(adjustment.control_ticks * h, 0.0, self._adjust)
         self.DeclareStateOutputPort("plan", self._plan)
         self.num_decisions = 0
+        self.num_adjustments = 0  # control periods whose landing point moved
         self._ticks = TickPhases(schedule)
+
+    def _com_state(self, x, v):
+        kin = self.robot.kinematics(x)
+        p_c = dynamics.center_of_mass(self.robot.tree, kin)
+        v_c = dynamics.com_jacobian(self.robot.tree, kin) @ v
+        return kin, p_c, v_c
 
     def _update(self, context, discrete_state):
         # Every tick: only the last tick before a step start acts (a table lookup otherwise).
@@ -148,9 +175,7 @@ class FootstepPlanner(LeafSystem):
         ph = self.schedule.phase(n + 1)
         h = self.schedule.time_step
         x, v = self.rs.split(self.state_port.Eval(context))
-        kin = self.robot.kinematics(x)
-        p_c = dynamics.center_of_mass(self.robot.tree, kin)
-        v_c = dynamics.com_jacobian(self.robot.tree, kin) @ v
+        kin, p_c, v_c = self._com_state(x, v)
         # Predict the touchdown tick with the pendulum of the ending step (its pivot is the
         # previous stance foot; before step 0, the foot the initial movement swings over).
         old = context.get_discrete_state(0).get_value()
@@ -163,27 +188,92 @@ class FootstepPlanner(LeafSystem):
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
         p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
         p_st[2] = p_sw[2] = self.ground_height
+        # The ending step's landing command: the DIPM's, or where the adjustment moved it.
+        u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
+        adjusted = np.zeros(2)
+        if self.adjustment is not None and ph.step > 0:
+            adjusted = old[PLAN_P_LAND][:2] - old[PLAN_U]
+            u_prev, shift = old[PLAN_P_LAND][:2], shift + adjusted
         # Disturbance estimate (extension, gain 0 = the paper's DIPM): the residual of Eq 38's
         # one-step prediction from the previous touchdown, low-pass filtered; sagittal plane
-        # only (the lateral residual alternates with the support side).
+        # only (the lateral residual alternates with the support side). A step the
+        # adjustment moved by more than PUSHED_STEP answered a push, not a constant
+        # disturbance: it is left out.
         w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
-        if ph.step > 0 and self.disturbance_gain > 0.0:
+        pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
+        if ph.step > 0 and self.disturbance_gain > 0.0 and not pushed:
             x3_prev = old[PLAN_X3].reshape(2, 3)
-            pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], old[PLAN_U])
+            pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
             x3_now = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1)
             w_hat[0] += self.disturbance_gain * ((x3_now - pred)[0] - w_hat[0])
         offset = self.planner.compensation(w_hat)
-        land = self.planner.next_landing(ph.step, p_c[:2], v_c[:2], p_st[:2], offset)
+        if self.adjustment is None:
+            land = self.planner.next_landing(ph.step, p_c[:2], v_c[:2], p_st[:2], offset)
+        else:  # Eq 39 in the command shifted by the adjustments so far
+            land = shift + self.planner.next_landing(
+                ph.step, p_c[:2] - shift, v_c[:2], p_st[:2] - shift, offset
+            )
         plan = np.zeros(PLAN_SIZE)
         plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
         plan[PLAN_U] = land
         plan[PLAN_W_HAT] = w_hat.ravel()
+        plan[PLAN_SHIFT] = shift
         plan[PLAN_STEP], plan[PLAN_STANCE] = ph.step, stance
         plan[PLAN_P_STANCE], plan[PLAN_P_SWING0] = p_st, p_sw
         plan[PLAN_P_LAND] = [land[0], land[1], self.ground_height]
         plan[PLAN_COM0] = np.r_[p_c, v_c]
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_decisions += 1
+
+    def _adjust(self, context, discrete_state):
+        """Step adjustment (`control.step_adjust`): move the landing point of the step in
+        progress by the capture-point error carried to its touchdown."""
+        adj = self.adjustment
+        ticks = self._ticks
+        h = ticks.time_step
+        n = int(round(context.get_time() / h))
+        old = context.get_discrete_state(0).get_value()
+        k = int(old[PLAN_STEP])
+        if k < 0 or ticks.step_start(n + 1):
+            return  # before walking, or the step decision's tick (`_update` acts)
+        t = (n + 1) * h  # the landing point in force from tick n + 1 on
+        tau = self.schedule.step_start_tick(k + 1) * h - t
+        if tau <= 0.0:
+            return
+        x, v = self.rs.split(self.state_port.Eval(context))
+        _, p_c, v_c = self._com_state(x, v)
+        omega = self.planner.omega
+        p_ref, v_ref, _ = adj.reference.posture_target(t, old)
+        delta = landing_error(
+            capture_point(p_c + h * v_c, v_c, omega), capture_point(p_ref, v_ref, omega),
+            omega, tau, adj.deadband,
+        )  # fmt: skip
+        sigma = 1 if other(int(old[PLAN_STANCE])) == LEFT else -1
+        land = adjusted_landing(
+            old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
+            adj.control_ticks * h,
+        )  # fmt: skip
+        if np.array_equal(land, old[PLAN_P_LAND][:2]):
+            return
+        plan = old.copy()
+        plan[PLAN_P_LAND.start : PLAN_P_LAND.start + 2] = land
+        discrete_state.get_mutable_vector(0).SetFromVector(plan)
+        self.num_adjustments += 1
+
+
+PUSHED_STEP = 0.01  # [m] a step adjusted by more than this answered a push (FootstepPlanner)
+
+
+@dataclass(frozen=True)
+class StepAdjustment:
+    """The FootstepPlanner's step adjustment: the posture reference (its capture-point plan),
+    the swing foot's limits, the adjustment period in plant ticks and the deadband of
+    `control.step_adjust.landing_error`."""
+
+    reference: WalkingReference
+    limits: StepLimits
+    control_ticks: int
+    deadband: float = 0.005  # [m] capture-point errors at touchdown left to the DIPM
 
 
 class _UpperLayer(LeafSystem):

@@ -22,11 +22,17 @@ from pydrake.systems.primitives import LogVectorOutput
 from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.posture import PostureGains
+from biped_drake.control.step_adjust import StepLimits
 from biped_drake.model.robot import RobotModel
 from biped_drake.sim.disturbances import PushSource
 from biped_drake.sim.verify import DynamicsVerifier
 from biped_drake.viz.meshcat import add_visualization
-from biped_drake.walking.controllers import FootstepPlanner, LegController, PostureController
+from biped_drake.walking.controllers import (
+    FootstepPlanner,
+    LegController,
+    PostureController,
+    StepAdjustment,
+)
 from biped_drake.walking.monitor import FallMonitor
 from biped_drake.walking.setup import WalkingSetup, make_setup
 
@@ -80,6 +86,22 @@ def make_plant(config: WalkConfig, robot: RobotModel, terrain=None, initial_conf
     raise ConfigError("plant", f"must be 'impulse' or 'drake', got {config.plant!r}")
 
 
+def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment | None:
+    """Return the planner's step adjustment of config.gait.adaptation (None: off).
+
+    The swing foot's reach is the DIPM planner's own clamp (step length, and sideways from
+    the stance foot between half and three step widths: the soles, 0.10 m wide, may then
+    overlap, as the paper's planner lets them; neither plant models contact between the
+    feet), its speed config.gait.max_foot_speed.
+    """
+    g = config.gait
+    if not g.adaptation:
+        return None
+    planner = setup.planner
+    limits = StepLimits(planner.max_step_length, planner.lateral_width, g.max_foot_speed)
+    return StepAdjustment(setup.reference, limits, config.control_ticks)
+
+
 def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
     """Add the footstep planner, posture controller and leg controller; return them."""
     robot, p = setup.robot, config.posture
@@ -91,6 +113,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             setup.planner,
             setup.initial_plan,
             disturbance_gain=config.gait.disturbance_gain,
+            adjustment=_step_adjustment(config, setup),
         )  # fmt: skip
     )
     planner.set_name("footstep_planner")

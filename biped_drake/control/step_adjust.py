@@ -1,0 +1,94 @@
+"""Step adjustment: the swing foot's landing point re-solved from the current state (capture point).
+
+The paper's DIPM (Eq 39) places each foot once, at the step's touchdown, from the COM state
+then; a push during the swing is answered one step later. Here the landing point is
+re-solved at every control tick until touchdown. In the linear inverted pendulum about the
+stance foot p_st (Eq 37's continuous form) the capture point xi = p_c + pdot_c / omega
+diverges from it, xi(t_td) = p_st + (xi(t) - p_st) e^(omega tau), tau = t_td - t; the
+posture controller's target (the LIPM from the touchdown state) obeys the same law. So a
+COM disturbance since the touchdown shows at touchdown as the capture-point error
+
+    delta = (xi(t) - xi_plan(t)) e^(omega tau)                                   (1)
+
+and landing the foot at the DIPM's point u plus delta puts the capture point where the plan
+had it relative to the new stance foot: the next step starts as planned, shifted by delta
+(the capture-point rule; IHMC's ICP step adjustment with weight 1 on the footstep). Errors
+within a deadband (a few mm: the posture controller's tracking error of an undisturbed
+step) are left to the DIPM, so an undisturbed walk is the paper's.
+
+The landing point is kept inside the swing leg's reach relative to the stance foot:
+|x - x_st| <= max_step_length and sigma (y - y_st) in [w_min, w_max] (sigma: +1 when the
+landing foot is the left one). w_min > 0 keeps the legs from crossing: a push toward the
+stance leg is answered in two steps (this one as far inward as the legs allow, the next,
+by the other leg, outward) rather than by a crossover step, which needs collision-free
+swing paths around the stance leg. Its change per control period is bounded by the swing
+foot's speed, so the swing trajectory (Eqs 43-44 toward the moving landing point) stays
+continuous.
+
+Frames: world W, horizontal (x, y) [m, m/s]. Imports: numpy, math.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["StepLimits", "adjusted_landing", "capture_point", "landing_error"]
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """The reach of the swing foot relative to the stance foot and its largest speed.
+
+    max_step_length [m] > 0 bounds |x_land - x_st|; lateral_width (w_min, w_max) [m],
+    0 <= w_min <= w_max, the signed lateral distance sigma (y_land - y_st);
+    max_foot_speed [m/s] > 0 bounds the landing point's change per second.
+    """
+
+    max_step_length: float
+    lateral_width: tuple[float, float]
+    max_foot_speed: float
+
+    def __post_init__(self):
+        L, (lo, hi), v = self.max_step_length, self.lateral_width, self.max_foot_speed
+        for name, value in (("max_step_length", L), ("max_foot_speed", v)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
+            raise ValueError(f"lateral_width must be (w_min, w_max), 0 <= w_min <= w_max, got "
+                             f"{self.lateral_width!r}")  # fmt: skip
+
+
+def capture_point(p_c, pdot_c, omega: float) -> np.ndarray:
+    """Return the capture point xi = p_c + pdot_c / omega (2,) [m] in W (xy)."""
+    return np.asarray(p_c, float)[:2] + np.asarray(pdot_c, float)[:2] / float(omega)
+
+
+def landing_error(xi, xi_plan, omega: float, tau: float, deadband: float = 0.0) -> np.ndarray:
+    """Return delta (2,) [m] of Eq (1): the capture-point error xi - xi_plan (W, xy) carried
+    to the touchdown tau >= 0 s ahead by the pendulum about the stance foot, each component
+    moved toward zero by deadband [m] >= 0 (zero within it: continuous in the error)."""
+    tau = max(float(tau), 0.0)
+    e = (np.asarray(xi, float) - np.asarray(xi_plan, float)) * math.exp(float(omega) * tau)
+    return e - np.clip(e, -deadband, deadband)
+
+
+def adjusted_landing(nominal, delta, stance, sigma: int, limits: StepLimits, previous, dt: float):
+    """Return the landing point (2,) [m] in W: nominal + delta, inside the reach of `limits`
+    relative to the stance foot (xy), moved from previous by at most max_foot_speed * dt."""
+    p = np.asarray(nominal, float)[:2] + np.asarray(delta, float)[:2]
+    st = np.asarray(stance, float)[:2]
+    L = limits.max_step_length
+    p[0] = st[0] + min(max(p[0] - st[0], -L), L)
+    lo, hi = limits.lateral_width
+    d = min(max(sigma * (p[1] - st[1]), lo), hi)
+    p[1] = st[1] + sigma * d
+    prev = np.asarray(previous, float)[:2]
+    step = p - prev
+    norm = math.hypot(step[0], step[1])
+    reach = limits.max_foot_speed * max(float(dt), 0.0)
+    if norm > reach:
+        p = prev + step * (reach / norm)
+    return p

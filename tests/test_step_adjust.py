@@ -1,0 +1,173 @@
+"""Step adjustment (control.step_adjust and the FootstepPlanner's use of it).
+
+References: the LIPM closed form (`dipm.lipm_closed_form`, itself tested against numerical
+integration in test_pendulum) for the capture-point law; hand-computed clamps; walks of the
+default diagram with and without `gait.adaptation`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from biped_drake import run_walk
+from biped_drake.config import ConfigError, GaitConfig, WalkConfig, load_config
+from biped_drake.control import dipm
+from biped_drake.control.plan import PLAN_P_LAND, PLAN_SHIFT, PLAN_STEP, PLAN_U
+from biped_drake.control.step_adjust import (
+    StepLimits,
+    adjusted_landing,
+    capture_point,
+    landing_error,
+)
+
+OMEGA = 4.7  # [1/s] about this robot's sqrt(g / z_c)
+LIMITS = StepLimits(0.3, (0.06, 0.36), 1.0)
+
+
+def test_landing_error_is_the_capture_point_error_at_touchdown():
+    """Two LIPM trajectories about the same stance foot (the plan, and a pushed one): the
+    error of Eq (1) computed at t equals their capture points' difference at t + tau (to
+    rounding: 1e-12 m), for any t and tau."""
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        p_st = rng.normal(size=2) * 0.1
+        p_plan, v_plan = p_st + rng.normal(size=2) * 0.05, rng.normal(size=2) * 0.3
+        p_push, v_push = p_plan + rng.normal(size=2) * 0.01, v_plan + rng.normal(size=2) * 0.2
+        t, tau = rng.uniform(0.0, 0.3), rng.uniform(0.0, 0.3)
+
+        def xi_at(p0, v0, s, p_st=p_st):
+            p, v, _ = dipm.lipm_closed_form(p0, v0, p_st, OMEGA, s)
+            return capture_point(p, v, OMEGA)
+
+        delta = landing_error(xi_at(p_push, v_push, t), xi_at(p_plan, v_plan, t), OMEGA, tau)
+        expected = xi_at(p_push, v_push, t + tau) - xi_at(p_plan, v_plan, t + tau)
+        np.testing.assert_allclose(delta, expected, rtol=0, atol=1e-12)
+
+
+def test_landing_error_deadband_is_continuous_and_shrinks_toward_zero():
+    """Within the deadband the error is zero; outside it each component is moved toward zero
+    by the deadband (so it is continuous); tau < 0 counts as 0 (touchdown passed)."""
+    xi_plan = np.zeros(2)
+    assert np.all(landing_error([0.004, -0.004], xi_plan, OMEGA, 0.0, 0.005) == 0.0)
+    np.testing.assert_allclose(
+        landing_error([0.012, -0.007], xi_plan, OMEGA, 0.0, 0.005), [0.007, -0.002], atol=1e-15
+    )
+    np.testing.assert_allclose(
+        landing_error([0.01, 0.0], xi_plan, OMEGA, 0.2), [0.01 * math.exp(OMEGA * 0.2), 0.0]
+    )
+    assert np.all(landing_error([0.01, 0.0], xi_plan, OMEGA, -1.0) == [0.01, 0.0])
+
+
+def test_adjusted_landing_stays_inside_the_reach_and_speed():
+    """nominal + delta when inside; else clamped to |dx| <= L and sigma dy in [w_min, w_max]
+    of the stance foot (both landing sides), and moved at most max_foot_speed * dt."""
+    stance = np.array([1.0, -0.06])
+    nominal = np.array([1.12, 0.06])  # a left landing (sigma = +1), 0.12 m from the stance
+    big = 1.0  # dt [s] large enough for the speed bound not to act
+    np.testing.assert_allclose(
+        adjusted_landing(nominal, [0.01, 0.02], stance, 1, LIMITS, nominal, big), [1.13, 0.08]
+    )
+    out = adjusted_landing(nominal, [0.5, 0.5], stance, 1, LIMITS, nominal, big)
+    np.testing.assert_allclose(out, [1.3, 0.30])  # x: L = 0.3 ahead; y: w_max = 0.36 out
+    out = adjusted_landing(nominal, [-0.5, -0.5], stance, 1, LIMITS, nominal, big)
+    np.testing.assert_allclose(out, [0.7, 0.0])  # y: w_min = 0.06 (no crossing)
+    right = np.array([1.12, -0.18])  # a right landing (sigma = -1) from a left stance at -0.06
+    out = adjusted_landing(right, [0.0, 0.5], stance, -1, LIMITS, right, big)
+    np.testing.assert_allclose(out, [1.12, -0.12])  # pushed inward: stops at w_min
+    dt = 2.0**-8  # a control period: at most 1 m/s * dt
+    out = adjusted_landing(nominal, [0.05, 0.0], stance, 1, LIMITS, nominal, dt)
+    np.testing.assert_allclose(out, nominal + [dt, 0.0])
+    assert np.all(adjusted_landing(nominal, [0.0, 0.0], stance, 1, LIMITS, nominal, dt) == nominal)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"max_step_length": 0.0}, "max_step_length"),
+        ({"max_foot_speed": math.nan}, "max_foot_speed"),
+        ({"lateral_width": (0.2, 0.1)}, "lateral_width"),
+        ({"lateral_width": (-0.1, 0.1)}, "lateral_width"),
+    ],
+)
+def test_step_limits_refuse_bad_values(kwargs, match):
+    args = {"max_step_length": 0.3, "lateral_width": (0.06, 0.36), "max_foot_speed": 1.0}
+    with pytest.raises(ValueError, match=match):
+        StepLimits(**{**args, **kwargs})
+
+
+def test_adaptation_config(tmp_path):
+    """gait.adaptation is a YAML boolean (off/on, false/true); other values and a
+    non-positive foot speed are ConfigErrors naming the field."""
+    path = tmp_path / "c.yaml"
+    path.write_text("gait: {adaptation: on, max_foot_speed: 0.8}\n")
+    config = load_config(path)
+    assert config.gait.adaptation is True and config.gait.max_foot_speed == 0.8
+    path.write_text("gait: {adaptation: off}\n")
+    assert load_config(path).gait.adaptation is False
+    with pytest.raises(ConfigError, match="gait.adaptation"):
+        GaitConfig(adaptation="yes")
+    with pytest.raises(ConfigError, match="gait.max_foot_speed"):
+        GaitConfig(max_foot_speed=0.0)
+
+
+def _steps(log):
+    """Return {step k: the plans in force during it (rows)} of a walk's log."""
+    plan = log["plan"]
+    return {int(k): plan[plan[:, PLAN_STEP] == k] for k in np.unique(plan[:, PLAN_STEP])}
+
+
+def test_a_push_in_the_swing_moves_the_landing_point_toward_it():
+    """A 5 N s push to the left (+y) at mid-swing of step 4 (left foot swinging): with
+    adaptation the planned left landing moves left during the push (by cm: the capture-point
+    error), then back as the posture controller's ankle strategy absorbs the push; the
+    next step's command is shifted by the adjustment in force at the touchdown. Without
+    adaptation the landing point is the DIPM's throughout."""
+    push = "3.275,0,50,0,0.1"
+    logs = {}
+    for adaptation in (False, True):
+        config = WalkConfig(duration=4.2, verify_every=0, gait=GaitConfig(adaptation=adaptation))
+        config.pushes.append(load_push(push))
+        result = run_walk(config)
+        assert result.outcome == "completed"
+        logs[adaptation] = _steps(result.log)
+    paper, adapted = logs[False][4], logs[True][4]
+    assert np.all(paper[:, PLAN_P_LAND][:, :2] == paper[:, PLAN_U])
+    moved = adapted[:, PLAN_P_LAND][:, :2] - adapted[:, PLAN_U]
+    assert 0.02 < moved[:, 1].max() < 0.2  # outward, toward the push
+    assert np.abs(moved[:, 0]).max() < moved[:, 1].max()
+    # the shift is the adjustment at the step decision, at most one control period (the log
+    # period) after the last logged sample: within the foot's speed times that period
+    period = WalkConfig().control_period
+    shift = logs[True][5][0, PLAN_SHIFT]
+    assert np.abs(shift - moved[-1]).max() <= config.gait.max_foot_speed * period
+    assert abs(shift[1]) > 0.0
+    assert np.all(logs[False][5][:, PLAN_SHIFT] == 0.0)
+
+
+def load_push(text):
+    """Return the PushConfig of a 'T,FX,FY,FZ,DURATION' spec."""
+    from biped_drake.config import PushConfig
+    from biped_drake.sim.disturbances import parse_push
+
+    p = parse_push(text)
+    return PushConfig(p.time, list(p.force), p.duration, p.body)
+
+
+@pytest.mark.slow
+def test_adaptation_keeps_the_nominal_walk_and_survives_a_push_the_paper_does_not():
+    """The 10 s default walk with adaptation keeps COM RMS <= 1 mm and the ZMP margin >= 20 mm
+    (issue "Recover"); an 8 N s push to the left at mid-swing, beyond the paper's 5.25 N s
+    (README push map), is survived with adaptation and not without."""
+    result = run_walk(WalkConfig(duration=10.0, verify_every=0, gait=GaitConfig(adaptation=True)))
+    assert result.outcome == "completed"
+    assert result.metrics["com_rms_error"] <= 1e-3
+    assert result.metrics["zmp_margin_min"] >= 0.020
+    outcomes = {}
+    for adaptation in (False, True):
+        config = WalkConfig(duration=7.375, verify_every=0, gait=GaitConfig(adaptation=adaptation))
+        config.pushes.append(load_push("3.275,0,80,0,0.1"))
+        outcomes[adaptation] = run_walk(config).outcome
+    assert outcomes == {False: "fell", True: "completed"}
