@@ -6,6 +6,7 @@ its own MathematicalProgram (Eq 14 and the Eq 29 limits typed out) and solved by
 """
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
 import pytest
 from pydrake.math import RotationMatrix
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
@@ -87,9 +88,13 @@ def test_posture_controller_update_equals_eq16_and_clarabel_qp(standing):
     controller.GetInputPort("state").FixValue(context, state)
     controller.GetInputPort("plan").FixValue(context, setup.initial_plan)
     before = context.get_discrete_state(0).get_value().copy()
-    update = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    f_A = update.get_vector(0).get_value().copy()
-    target = update.get_vector(1).get_value().copy()
+    # The events due at t = 0 (a control tick), as a simulation of the controller alone runs
+    # them (it has several periodic events: the control ticks and the ticks before support
+    # changes, so there is no unique periodic update to evaluate).
+    sim = Simulator(controller, context)
+    sim.AdvanceTo(0.5 * setup.schedule.time_step)
+    f_A = context.get_discrete_state(0).get_value().copy()
+    target = context.get_discrete_state(1).get_value().copy()
     assert not np.array_equal(f_A, before)  # the update ran (tick 0 is a control tick)
 
     # What the update is for: tick 1's phase and COM target (inputs of the posture law).

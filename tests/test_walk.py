@@ -390,15 +390,20 @@ def test_left_first_support_mirrors_the_right_first_walk(impulse_walk):
     L, R = left.log, right.log
     assert L["t"].shape == R["t"].shape
     # The model (and so the standing pose, the gait and the controller) is mirror-symmetric
-    # about the x-z plane: only rounding differs (the contact solves round differently with
-    # y negated). Measured 2.4e-11 m after 10 s; 1e-9 m is 1e-7 of the 3 cm lateral sway.
+    # about the x-z plane: the walks differ only by the contact solves' accuracy. The
+    # uncertified steps' solver (the compiled interior point, default) stops at the KKT
+    # tolerance 1e-8 relative, and the mirrored problems (points in another order, y
+    # negated) stop at different iterates within it: 9.4e-8 m measured after 10 s (2.4e-11
+    # m with Clarabel, which overshoots its tolerance further). 1e-6 m is 3e-5 of the 3 cm
+    # lateral sway.
     amplitude = np.abs(R["com"][:, 1]).max()
     assert amplitude > 0.02  # [m] the sway is there to mirror
-    np.testing.assert_allclose(L["com"][:, 1], -R["com"][:, 1], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(L["com"][:, [0, 2]], R["com"][:, [0, 2]], rtol=0, atol=1e-9)
+    tol = 1e-6
+    np.testing.assert_allclose(L["com"][:, 1], -R["com"][:, 1], rtol=0, atol=tol)
+    np.testing.assert_allclose(L["com"][:, [0, 2]], R["com"][:, [0, 2]], rtol=0, atol=tol)
     flip = np.array([1.0, -1.0, 1.0])
-    np.testing.assert_allclose(L["foot_left"], R["foot_right"] * flip, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(L["foot_right"], R["foot_left"] * flip, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(L["foot_left"], R["foot_right"] * flip, rtol=0, atol=tol)
+    np.testing.assert_allclose(L["foot_right"], R["foot_left"] * flip, rtol=0, atol=tol)
     swapped = np.choose(R["support"], [0, 2, 1, 3])  # right <-> left, double and none kept
     np.testing.assert_array_equal(L["support"], swapped)
     assert left.metrics["touchdown_feet"][0] == "right"  # the left stood first: the right lands
