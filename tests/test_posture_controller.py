@@ -6,10 +6,10 @@ its own MathematicalProgram (Eq 14 and the Eq 29 limits typed out) and solved by
 """
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
 import pytest
 from pydrake.math import RotationMatrix
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+from pydrake.systems.analysis import Simulator
 
 from biped_drake.config import WalkConfig
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
