@@ -48,13 +48,18 @@ def test_landing_error_is_the_capture_point_error_at_touchdown():
 
 
 def test_landing_error_deadband_is_continuous_and_shrinks_toward_zero():
-    """Within the deadband the error is zero; outside it each component is moved toward zero
-    by the deadband (so it is continuous); tau < 0 counts as 0 (touchdown passed)."""
+    """Within the (radial) deadband d the error is zero; outside it e (1 - d^2/|e|^2): same
+    direction, continuous at |e| = d, within d^2/|e| of e; tau < 0 counts as 0."""
     xi_plan = np.zeros(2)
-    assert np.all(landing_error([0.004, -0.004], xi_plan, OMEGA, 0.0, 0.005) == 0.0)
-    np.testing.assert_allclose(
-        landing_error([0.012, -0.007], xi_plan, OMEGA, 0.0, 0.005), [0.007, -0.002], atol=1e-15
-    )
+    d = 0.005
+    assert np.all(landing_error([0.003, -0.004], xi_plan, OMEGA, 0.0, d) == 0.0)  # |e| = d
+    e = np.array([0.012, -0.009])  # |e| = 0.015 = 3 d: 8/9 of e
+    np.testing.assert_allclose(landing_error(e, xi_plan, OMEGA, 0.0, d), e * 8 / 9, atol=1e-16)
+    for scale in (1.0 + 1e-9, 1.0 + 1e-6):  # continuous: -> 0 as |e| -> d from outside
+        out = landing_error(np.array([0.003, -0.004]) * scale, xi_plan, OMEGA, 0.0, d)
+        assert np.hypot(*out) <= 2.1 * d * (scale - 1.0)
+    big = np.array([0.05, 0.0])  # a push: within d^2 / |e| = 0.5 mm of Eq (1)
+    assert abs(landing_error(big, xi_plan, OMEGA, 0.0, d)[0] - 0.05 + d * d / 0.05) < 1e-15
     np.testing.assert_allclose(
         landing_error([0.01, 0.0], xi_plan, OMEGA, 0.2), [0.01 * math.exp(OMEGA * 0.2), 0.0]
     )
@@ -160,14 +165,18 @@ def load_push(text):
 def test_adaptation_keeps_the_nominal_walk_and_survives_a_push_the_paper_does_not():
     """The 10 s default walk with adaptation keeps COM RMS <= 1 mm and the ZMP margin >= 20 mm
     (issue "Recover"); an 8 N s push to the left at mid-swing, beyond the paper's 5.25 N s
-    (README push map), is survived with adaptation and not without."""
+    (README push map), and a 4 N s one at 80 % of the swing, beyond the paper's 1.25 N s (the
+    swing foot must follow a landing point moving at up to 1 m/s in the last 0.09 s), are
+    survived with adaptation and not without."""
     result = run_walk(WalkConfig(duration=10.0, verify_every=0, gait=GaitConfig(adaptation=True)))
     assert result.outcome == "completed"
     assert result.metrics["com_rms_error"] <= 1e-3
     assert result.metrics["zmp_margin_min"] >= 0.020
-    outcomes = {}
-    for adaptation in (False, True):
-        config = WalkConfig(duration=7.375, verify_every=0, gait=GaitConfig(adaptation=adaptation))
-        config.pushes.append(load_push("3.275,0,80,0,0.1"))
-        outcomes[adaptation] = run_walk(config).outcome
-    assert outcomes == {False: "fell", True: "completed"}
+    for push in ("3.275,0,80,0,0.1", "3.41,0,40,0,0.1"):
+        outcomes = {}
+        for adaptation in (False, True):
+            g = GaitConfig(adaptation=adaptation)
+            config = WalkConfig(duration=7.5, verify_every=0, gait=g)
+            config.pushes.append(load_push(push))
+            outcomes[adaptation] = run_walk(config).outcome
+        assert outcomes == {False: "fell", True: "completed"}, push

@@ -87,3 +87,24 @@ def test_swing_reference_is_eqs_43_44():
         expect_v = ds * (p1 - p0) + [0.0, 0.0, h * math.pi * math.sin(2 * math.pi * m) / T]
         np.testing.assert_allclose(p, expect_p, rtol=1e-15, atol=1e-15)
         np.testing.assert_allclose(v, expect_v, rtol=1e-15, atol=1e-15)
+
+
+def test_swing_reference_with_a_moving_landing_point_is_the_time_derivative():
+    """With the landing point moving at a constant rate r (a step adjustment), the reference
+    velocity is d/dt of the reference position (central differences of p(t) with
+    p_1(t) = p_1 + r t, m = t / T: truncation ~1e-9 at eps = 1e-5 s, so 1e-8 m/s); a zero
+    rate gives the fixed-target velocity bit for bit."""
+    rng = np.random.default_rng(1)
+    T, h, eps = 0.45, 0.04, 1e-5
+    for _ in range(20):
+        p0, p1 = rng.normal(size=3) * 0.1, rng.normal(size=3) * 0.1
+        r = np.r_[rng.normal(size=2) * 0.5, 0.0]  # [m/s], horizontal
+        t = rng.uniform(eps, T - eps)
+
+        def pos(s, p0=p0, p1=p1, r=r):
+            return swing_reference(p0, p1 + r * s, h, s / T, T)[0]
+
+        _, v = swing_reference(p0, p1 + r * t, h, t / T, T, r[:2])
+        np.testing.assert_allclose(v, (pos(t + eps) - pos(t - eps)) / (2 * eps), atol=1e-8)
+        fixed = swing_reference(p0, p1, h, t / T, T)[1]
+        assert np.array_equal(swing_reference(p0, p1, h, t / T, T, np.zeros(2))[1], fixed)

@@ -13,6 +13,7 @@ from biped_drake.gait import LEFT, RIGHT
 
 __all__ = [
     "PLAN_COM0",
+    "PLAN_LAND_RATE",
     "PLAN_P_LAND",
     "PLAN_P_STANCE",
     "PLAN_P_SWING0",
@@ -36,7 +37,9 @@ PLAN_X3 = slice(17, 23)  # DIPM state [p_c, pdot_c, p_g] (x rows, then y) at the
 PLAN_U = slice(23, 25)  # the landing command given at the touchdown (x, y) [m]
 PLAN_W_HAT = slice(25, 31)  # estimated constant step disturbance of Eq 38 (x, then y)
 PLAN_SHIFT = slice(31, 33)  # the command's shift by the step adjustments so far (x, y) [m]
-PLAN_SIZE = 33
+PLAN_LAND_RATE = slice(33, 35)  # the landing point's velocity (x, y) [m/s], W: its last change
+#   by the step adjustment over the control period (zero without one)
+PLAN_SIZE = 35
 
 
 def other(side: int) -> int:

@@ -67,12 +67,17 @@ def capture_point(p_c, pdot_c, omega: float) -> np.ndarray:
 
 
 def landing_error(xi, xi_plan, omega: float, tau: float, deadband: float = 0.0) -> np.ndarray:
-    """Return delta (2,) [m] of Eq (1): the capture-point error xi - xi_plan (W, xy) carried
-    to the touchdown tau >= 0 s ahead by the pendulum about the stance foot, each component
-    moved toward zero by deadband [m] >= 0 (zero within it: continuous in the error)."""
+    """Return delta (2,) [m] of Eq (1): the capture-point error e = xi - xi_plan (W, xy)
+    carried to the touchdown tau >= 0 s ahead by the pendulum about the stance foot, through
+    a radial deadband d [m] >= 0: zero for |e| <= d, else e (1 - d^2 / |e|^2) (continuous;
+    within d^2 / |e| of e, so a push gets nearly all of Eq (1), not e minus d)."""
     tau = max(float(tau), 0.0)
     e = (np.asarray(xi, float) - np.asarray(xi_plan, float)) * math.exp(float(omega) * tau)
-    return e - np.clip(e, -deadband, deadband)
+    n2 = float(e[0] * e[0] + e[1] * e[1])
+    d2 = float(deadband) ** 2
+    if n2 <= d2:
+        return np.zeros(2)
+    return e * (1.0 - d2 / n2)
 
 
 def adjusted_landing(nominal, delta, stance, sigma: int, limits: StepLimits, previous, dt: float):

@@ -10,7 +10,7 @@ phase m = t / T_sw in [0, 1] with a cosine blend, and rises by a cosine bump:
 (d/dm) / T_sw) and acceleration are zero-velocity at both ends and continuous.
 
 - `swing_kernel`: the arithmetic, compiled, for one phase (the leg controller's hot path
-  through `swing_reference`) or many;
+  through `swing_reference`, which also takes a moving landing point) or many;
 - `swing_position`, `swing_velocity`, `swing_acceleration`: validated, vectorized over m.
 
 Frames: world W [m]. Imports: numpy, math, biped_drake._jit.
@@ -55,15 +55,22 @@ def swing_kernel(p0, p1, height, m, duration, out) -> None:  # pragma: no cover 
             out[j, 2, i] /= duration * duration
 
 
-def swing_reference(p_start, p_end, height: float, m: float, duration: float):
+def swing_reference(p_start, p_end, height: float, m: float, duration: float, p_end_rate=None):
     """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m.
 
-    The leg controller's per-tick call: no argument checks (the schedule gives m in [0, 1],
-    the plan the end points).
+    p_end_rate (2,) or (3,) [m/s], W: the landing point's velocity when a step adjustment
+    moves it; the velocity is then the time derivative of Eq 43 with p_1 = p_1(t), i.e.
+    plus s(m) dp_1/dt (the reference stays consistent with its own position, so the joint
+    servo does not lag behind a moving target). The leg controller's per-tick call: no
+    argument checks (the schedule gives m in [0, 1], the plan the end points).
     """
     out = np.empty((1, 3, 3))
     swing_kernel(p_start, p_end, float(height), np.array([float(m)]), float(duration), out)
-    return out[0, 0], out[0, 1]
+    p, v = out[0, 0], out[0, 1]
+    if p_end_rate is not None:
+        r = np.asarray(p_end_rate, float)
+        v[: r.shape[0]] += 0.5 * (1.0 - math.cos(math.pi * float(m))) * r  # s(m) dp_1/dt
+    return p, v
 
 
 def _finite_vector(name: str, value) -> np.ndarray:

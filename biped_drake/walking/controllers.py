@@ -35,6 +35,7 @@ from biped_drake.control import dipm
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.plan import (
     PLAN_COM0,
+    PLAN_LAND_RATE,
     PLAN_P_LAND,
     PLAN_P_STANCE,
     PLAN_P_SWING0,
@@ -253,12 +254,15 @@ class FootstepPlanner(LeafSystem):
             old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
             adj.control_ticks * h,
         )  # fmt: skip
-        if np.array_equal(land, old[PLAN_P_LAND][:2]):
+        moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
+        if not moved and not np.any(old[PLAN_LAND_RATE]):
             return
         plan = old.copy()
         plan[PLAN_P_LAND.start : PLAN_P_LAND.start + 2] = land
+        # The landing point's velocity over this control period, fed forward by the legs.
+        plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
-        self.num_adjustments += 1
+        self.num_adjustments += moved
 
 
 PUSHED_STEP = 0.01  # [m] a step adjusted by more than this answered a push (FootstepPlanner)
@@ -445,7 +449,7 @@ class LegController(_UpperLayer):
         m = ph.swing_phase
         p_ref, v_ref = swing_reference(
             plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
-            self.schedule.swing_duration,
+            self.schedule.swing_duration, plan[PLAN_LAND_RATE],
         )  # fmt: skip
         old = ref.get_value()
         joints = swing.joints
