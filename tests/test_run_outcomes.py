@@ -21,6 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from biped_drake import cli, model_path, report
 from biped_drake.config import WalkConfig
+from biped_drake.model.legs import standing_pose
 from biped_drake.model.robot import RobotModel
 from biped_drake.sim.divergence import SimulationDiverged
 from biped_drake.sim.impulse_plant import ImpulsePlant
@@ -74,13 +75,15 @@ def test_falling_configurations_end_as_a_fall(tmp_path, capsys, argv, duration):
     summary = _summary(out)
     assert summary["outcome"] == "fell" and summary["metrics"]["fell"] is True
     end = summary["end_time"]
-    assert 0.0 < end < duration and summary["reason"].startswith(("body tilt", "COM height"))
+    reasons = ("body tilt", "COM height", "the feet collide")
+    assert 0.0 < end < duration and summary["reason"].startswith(reasons)
     with np.load(out / "log.npz") as log:
         assert log["t"][-1] == end  # the log ends at the fall
         # the fall is the first sample the one definition flags (checked every control period)
         fallen = report.fall_mask(
-            log["tilt"], log["com_height"], log["body_clearance"], log["com_height_nominal"]
-        )
+            log["tilt"], log["com_height"], log["body_clearance"], log["com_height_nominal"],
+            log["foot_penetration"],
+        )  # fmt: skip
         assert fallen[-1] and not fallen[:-1].any()
         assert np.all(np.isfinite(log["x"])) and np.all(np.isfinite(log["v"]))
     names = {p.name for p in out.iterdir()}
@@ -146,8 +149,26 @@ def test_fall_monitor_ends_a_collapse(robot):
     t = status.return_time()
     assert 0.1 < t < 3.0 and abs(t / period - round(t / period)) < 1e-9
     x = plant.get_state(context)[0]
-    tilt, height, clearance, _ = monitor.signals(x)
-    assert report.fall_mask(tilt, height, clearance, setup.z_c)
+    tilt, height, clearance, _, feet = monitor.signals(x)
+    assert report.fall_mask(tilt, height, clearance, setup.z_c, feet)
+
+
+def test_feet_interpenetrating_is_a_fall(robot):
+    """The feet's collision boxes (0.2 x 0.1 x 0.05 m) placed 0.05 m apart side by side
+    interpenetrate by 0.05 m (the closed form: their widths overlap by half); the monitor's
+    signal says so and the one definition of a fall calls it the feet colliding. The
+    standing pose's feet (0.12 m apart) are clear of each other."""
+    setup = make_setup(WalkConfig(), robot)
+    assert robot.foot_penetration(robot.kinematics(setup.x0)) == 0.0
+    legs = setup.legs
+    x = standing_pose(robot, legs, [0.0, -0.025, 0.0], [0.0, 0.025, 0.0])
+    monitor = FallMonitor(robot, setup.z_c, 4 * 2.0**-10)
+    tilt, height, clearance, _, feet = monitor.signals(x)
+    assert feet == pytest.approx(0.05, abs=1e-9)  # the pose's IK tolerance
+    assert report.fall_mask(tilt, height, clearance, setup.z_c, feet)
+    reason = report.fall_reason(tilt, height, clearance, setup.z_c, "", feet)
+    assert reason.startswith("the feet collide (50.0 mm")
+    assert not report.fall_mask(tilt, height, clearance, setup.z_c, 0.001)  # a 1 mm scuff
 
 
 def test_body_clearance_sees_a_link_on_the_ground(robot):

@@ -88,6 +88,28 @@ def test_adjusted_landing_stays_inside_the_reach_and_speed():
     assert np.all(adjusted_landing(nominal, [0.0, 0.0], stance, 1, LIMITS, nominal, dt) == nominal)
 
 
+def test_reach_keeps_the_soles_apart():
+    """The footstep reach's inner lateral bound is the two soles' width plus 1 cm: the feet's
+    collision boxes (0.1 m wide, read here from the URDF) and FOOT_CLEARANCE; a nominal
+    step_width below it is a ConfigError naming gait.step_width."""
+    import xml.etree.ElementTree as ET
+
+    from biped_drake.walking.setup import FOOT_CLEARANCE, make_setup
+
+    config = WalkConfig()
+    root = ET.parse(config.model_file()).getroot()
+    widths = [
+        float(link.find("collision/geometry/box").get("size").split()[1])
+        for link in root.iter("link")
+        if link.get("name") in ("r_foot", "l_foot")
+    ]
+    assert widths == [0.1, 0.1]
+    w_min = sum(widths) / 2 + FOOT_CLEARANCE
+    assert make_setup(config).planner.lateral_width == pytest.approx((w_min, 0.36), abs=1e-15)
+    with pytest.raises(ConfigError, match="gait.step_width"):
+        make_setup(WalkConfig(gait=GaitConfig(step_width=w_min - 1e-3)))
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [

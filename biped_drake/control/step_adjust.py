@@ -18,10 +18,12 @@ step) are left to the DIPM, so an undisturbed walk is the paper's.
 
 The landing point is kept inside the swing leg's reach relative to the stance foot:
 |x - x_st| <= max_step_length and sigma (y - y_st) in [w_min, w_max] (sigma: +1 when the
-landing foot is the left one). w_min > 0 keeps the legs from crossing: a push toward the
-stance leg is answered in two steps (this one as far inward as the legs allow, the next,
-by the other leg, outward) rather than by a crossover step, which needs collision-free
-swing paths around the stance leg. Its change per control period is bounded by the swing
+landing foot is the left one). w_min, the soles' width plus a clearance
+(`walking.setup.min_step_width`), keeps the soles apart at the landing and along the swing
+(whose y moves monotonically from lift-off to landing): a push toward the stance leg is
+answered in two steps (this one as far inward as the soles allow, the next, by the other
+leg, outward) rather than by a crossover step, which needs collision-free swing paths
+around the stance leg and its foot. Its change per control period is bounded by the swing
 foot's speed, so the swing trajectory (Eqs 43-44 toward the moving landing point) stays
 continuous.
 

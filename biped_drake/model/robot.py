@@ -23,7 +23,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from biped_drake._jit import kernel
-from biped_drake.model import dynamics
+from biped_drake.model import collide, dynamics
 from biped_drake.model.dynamics import GRAVITY_W, Kinematics
 from biped_drake.model.tree import tree_from_plant
 from biped_drake.rotation import quaternion_from_rotation, rotation_from_quaternion
@@ -41,6 +41,7 @@ class Foot:
     R_LS: np.ndarray  # (3,3) sole frame S: z out of the sole (up), x along the length
     half_length: float  # d_x [m] (Eq 21)
     half_width: float  # d_y [m] (Eq 20)
+    half_height: float = 0.0  # [m] the box's half extent along the sole normal (S z)
 
 
 def _drake_reason(err: Exception) -> str:
@@ -293,6 +294,7 @@ class RobotModel:
             R_LS=np.column_stack([x_L, y_L, z_L]),
             half_length=float(half[kx]),
             half_width=float(half[ky]),
+            half_height=float(half[k]),
         )
 
     # ------------------------------------------------------------------ properties
@@ -483,6 +485,18 @@ class RobotModel:
         gap = phi - radius
         j = int(np.argmin(gap))
         return float(gap[j]), self.link_names[self.probe_links[j]]
+
+    def foot_penetration(self, kin: Kinematics) -> float:
+        """Return the penetration depth [m] of the first two feet's collision boxes (0.0:
+        apart; `model.collide`): the self-collision the plants do not model."""
+        if len(self.feet) < 2:
+            return 0.0
+        boxes = []
+        for foot in self.feet[:2]:
+            R_WS, p_WSo = self.foot_pose(kin, foot)
+            half = np.array([foot.half_length, foot.half_width, foot.half_height])
+            boxes += [np.ascontiguousarray(R_WS), p_WSo + foot.half_height * R_WS[:, 2], half]
+        return float(collide.box_penetration_kernel(*boxes))
 
     def com(self, x, kin: Kinematics | None = None) -> np.ndarray:
         """Return p_WCm (3,) [m], the center of mass in W."""

@@ -7,7 +7,7 @@ Input is the log dict of DESIGN's results folder, sampled every control period (
     foot_right, foot_left (T, 3) foot-center (sole center) positions in world [m];
     support (T,) 0 = double, 1 = right, 2 = left, 3 = none.
     Optional: foot_yaw_right, foot_yaw_left (T,) sole yaw about world z [rad] (default 0);
-    contact (T,) the raw contact codes; tilt, com_height, body_clearance (T,) and
+    contact (T,) the raw contact codes; tilt, com_height, body_clearance, foot_penetration (T,) and
     com_height_nominal (the FallMonitor's signals); dynamics_error (T, 4) (the verifier's).
 
 One definition each, used by the run, the report, the benchmarks and the sweeps: `zmp`
@@ -27,6 +27,7 @@ from biped_drake.model.dynamics import GRAVITY
 
 __all__ = [
     "FALL_CLEARANCE",
+    "FALL_FOOT_PENETRATION",
     "FALL_HEIGHT_RATIO",
     "FALL_TILT_DEG",
     "SOLE_SIZE",
@@ -52,10 +53,14 @@ __all__ = [
 
 SOLE_SIZE = (0.2, 0.1)  # [m] sole depth (x) x width (y) of the paper's foot, Table 2
 # The one definition of a fall (DESIGN "How a run ends"), used by the run's FallMonitor, the
-# metrics and the sweeps: any of these three.
+# metrics and the sweeps: any of these four.
 FALL_TILT_DEG = 30.0  # base z axis tilted more than this from the world z axis [deg]
 FALL_HEIGHT_RATIO = 0.7  # COM height above the ground below this fraction of its nominal
 FALL_CLEARANCE = 0.0  # [m] a link other than a foot at or below this height: touches ground
+# [m] the feet's collision boxes interpenetrating by more than this: the soles collide (the
+# plants do not collide the feet with each other; 1 mm: a scuff, beyond it a collision the
+# simulated dynamics did not see)
+FALL_FOOT_PENETRATION = 0.001
 
 
 _REQUIRED = {  # key: trailing shape (None = any width)
@@ -237,25 +242,30 @@ def tilt_deg(x) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(A22, -1.0, 1.0)))
 
 
-def fall_mask(tilt, com_height, clearance, nominal_height) -> np.ndarray:
+def fall_mask(tilt, com_height, clearance, nominal_height, foot_penetration=0.0) -> np.ndarray:
     """Return True where the robot has fallen (DESIGN "How a run ends"), elementwise.
 
     tilt [deg] of the base z axis from the world z axis; com_height [m] of the COM above the
     ground below it; clearance [m] of the lowest non-foot link above the ground (inf: not
-    known); nominal_height [m] the walk's nominal COM height. Fallen: tilt over
-    FALL_TILT_DEG, COM below FALL_HEIGHT_RATIO of nominal, or a non-foot link touching.
+    known); nominal_height [m] the walk's nominal COM height; foot_penetration [m] of the
+    feet's collision boxes (`RobotModel.foot_penetration`; 0: apart or not known). Fallen:
+    tilt over FALL_TILT_DEG, COM below FALL_HEIGHT_RATIO of nominal, a non-foot link
+    touching, or the feet interpenetrating by more than FALL_FOOT_PENETRATION.
     """
-    tilt, com_height, clearance = (
-        np.asarray(a, dtype=float) for a in (tilt, com_height, clearance)
+    tilt, com_height, clearance, feet = (
+        np.asarray(a, dtype=float) for a in (tilt, com_height, clearance, foot_penetration)
     )
     return (
         (tilt > FALL_TILT_DEG)
         | (com_height < FALL_HEIGHT_RATIO * float(nominal_height))
         | (clearance <= FALL_CLEARANCE)
+        | (feet > FALL_FOOT_PENETRATION)
     )
 
 
-def fall_reason(tilt, com_height, clearance, nominal_height, link: str = "") -> str | None:
+def fall_reason(
+    tilt, com_height, clearance, nominal_height, link: str = "", foot_penetration=0.0
+) -> str | None:
     """Return why the robot has fallen at one sample (one line), or None if it has not."""
     if tilt > FALL_TILT_DEG:
         return f"body tilt {tilt:.1f} deg > {FALL_TILT_DEG:g} deg"
@@ -267,15 +277,21 @@ def fall_reason(tilt, com_height, clearance, nominal_height, link: str = "") -> 
     if clearance <= FALL_CLEARANCE:
         what = f"link {link!r}" if link else "a link other than a foot"
         return f"{what} touches the ground"
+    if foot_penetration > FALL_FOOT_PENETRATION:
+        return (
+            f"the feet collide ({1e3 * foot_penetration:.1f} mm interpenetration > "
+            f"{1e3 * FALL_FOOT_PENETRATION:g} mm)"
+        )
     return None
 
 
-def fall_signals(L) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Return (tilt [deg], COM height [m], non-foot clearance [m], nominal COM height [m]).
+def fall_signals(L) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray]:
+    """Return (tilt [deg], COM height [m], non-foot clearance [m], nominal COM height [m],
+    feet's penetration [m]).
 
-    From the log's FallMonitor keys (tilt, com_height, body_clearance, com_height_nominal)
-    where present; otherwise tilt from x, the COM height above z = 0, clearance unknown (inf)
-    and the initial COM height as nominal.
+    From the log's FallMonitor keys (tilt, com_height, body_clearance, com_height_nominal,
+    foot_penetration) where present; otherwise tilt from x, the COM height above z = 0,
+    clearance unknown (inf), the initial COM height as nominal and no penetration known (0).
     """
     T = L["t"].shape[0]
     tilt = L["tilt"] if "tilt" in L else tilt_deg(L["x"])
@@ -283,7 +299,11 @@ def fall_signals(L) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     clearance = L["body_clearance"] if "body_clearance" in L else np.full(T, np.inf)
     nominal = L.get("com_height_nominal")
     nominal = float(nominal) if nominal is not None else float(L["com"][0, 2])
-    return np.asarray(tilt, float), np.asarray(height, float), np.asarray(clearance, float), nominal
+    feet = L["foot_penetration"] if "foot_penetration" in L else np.zeros(T)
+    return (
+        np.asarray(tilt, float), np.asarray(height, float), np.asarray(clearance, float),
+        nominal, np.asarray(feet, float),
+    )  # fmt: skip
 
 
 def _gait_metrics(t, s) -> dict:
@@ -312,8 +332,8 @@ def _gait_metrics(t, s) -> dict:
 
 def _fall_metrics(L) -> dict:
     """Return fell, fall_time, max_tilt_deg, min_com_height, nominal_com_height of a log."""
-    tilt, height, clearance, nominal = fall_signals(L)
-    fallen = fall_mask(tilt, height, clearance, nominal)
+    tilt, height, clearance, nominal, feet = fall_signals(L)
+    fallen = fall_mask(tilt, height, clearance, nominal, feet)
     fell = bool(np.any(fallen))
     return {
         "fell": fell,

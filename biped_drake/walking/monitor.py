@@ -1,8 +1,9 @@
 """FallMonitor: the walking run's watch for a fall, as a LeafSystem (DESIGN "How a run ends").
 
 Every control period it evaluates the fall signals of the plant state — the base tilt [deg],
-the COM height above the ground below it [m] and the clearance of the lowest non-foot link
-above the ground [m] (`RobotModel.body_clearance`) — on its output port "fall_signals" (the
+the COM height above the ground below it [m], the clearance of the lowest non-foot link
+above the ground [m] (`RobotModel.body_clearance`) and the feet's interpenetration [m]
+(`RobotModel.foot_penetration`) — on its output port "fall_signals" (the
 walking diagram logs it), and its periodic publish event ends the simulation
 (`EventStatus.ReachedTermination`, whose message is the reason) as soon as
 `report.fall_mask` says the robot has fallen: the run stops there, before the numbers of a
@@ -24,7 +25,8 @@ __all__ = ["FallMonitor"]
 
 
 class FallMonitor(LeafSystem):
-    """Input "state" [x; v]; output "fall_signals" [tilt deg, COM height m, clearance m].
+    """Input "state" [x; v]; output "fall_signals" [tilt deg, COM height m, clearance m,
+    feet's penetration m].
 
     robot: a RobotModel; nominal_com_height [m] > 0 (the walk's pendulum height z_c);
     period [s] > 0 of the check (the control period); terrain: a `biped_drake.model.terrain`
@@ -47,29 +49,31 @@ class FallMonitor(LeafSystem):
             "state", robot.num_positions + robot.num_velocities
         )
         self.signals_port = self.DeclareVectorOutputPort(
-            "fall_signals", BasicVector(3), self._calc_signals
+            "fall_signals", BasicVector(4), self._calc_signals
         )
         self.DeclarePeriodicPublishEvent(period, 0.0, self._check)
 
     def _ground(self, p_xy) -> float:
         return 0.0 if self.terrain is None else float(self.terrain.height(p_xy))
 
-    def signals(self, x) -> tuple[float, float, float, str]:
-        """Return (tilt [deg], COM height above ground [m], clearance [m], its link name)."""
+    def signals(self, x) -> tuple[float, float, float, str, float]:
+        """Return (tilt [deg], COM height above ground [m], clearance [m], its link name,
+        the feet's penetration [m])."""
         kin = self.robot.kinematics(x)  # memoized: the controllers read the same state
         com = self.robot.com(x, kin)
         clearance, link = self.robot.body_clearance(kin, self.terrain)
-        return float(tilt_deg(x)), float(com[2] - self._ground(com[:2])), clearance, link
+        height = float(com[2] - self._ground(com[:2]))
+        return float(tilt_deg(x)), height, clearance, link, self.robot.foot_penetration(kin)
 
     def _calc_signals(self, context, output) -> None:
         x = self.state_port.Eval(context)[: self._nx]
-        tilt, height, clearance, _ = self.signals(x)
-        output.SetFromVector([tilt, height, clearance])
+        tilt, height, clearance, _, feet = self.signals(x)
+        output.SetFromVector([tilt, height, clearance, feet])
 
     def _check(self, context):
-        tilt, height, clearance = self.signals_port.Eval(context)
-        if not fall_mask(tilt, height, clearance, self.nominal_com_height):
+        tilt, height, clearance, feet = self.signals_port.Eval(context)
+        if not fall_mask(tilt, height, clearance, self.nominal_com_height, feet):
             return EventStatus.Succeeded()
-        _, _, _, link = self.signals(self.state_port.Eval(context)[: self._nx])
-        reason = fall_reason(tilt, height, clearance, self.nominal_com_height, link)
+        link = self.signals(self.state_port.Eval(context)[: self._nx])[3]
+        reason = fall_reason(tilt, height, clearance, self.nominal_com_height, link, feet)
         return EventStatus.ReachedTermination(self, f"fell: {reason}")

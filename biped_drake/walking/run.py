@@ -359,9 +359,10 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     extra = {"external_force": np.zeros((T, 6))}  # [torque, force] pushes (W), zero: none
     if "external_force" in logs:
         extra["external_force"] = logs["external_force"].data().T
-    if "fall_signals" in logs:  # the FallMonitor's [tilt deg, COM height m, clearance m]
-        F = logs["fall_signals"].data().T
+    if "fall_signals" in logs:  # the FallMonitor's [tilt deg, COM height m, clearance m,
+        F = logs["fall_signals"].data().T  # feet's penetration m]
         extra.update(tilt=F[:, 0], com_height=F[:, 1], body_clearance=F[:, 2])
+        extra["foot_penetration"] = F[:, 3]
         extra["com_height_nominal"] = np.array(setup.z_c)
     if "dynamics_error" in logs:
         # [H, b relative error of the latest check, worst H, worst b so far] per sample

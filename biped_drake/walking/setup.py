@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from biped_drake import rotation
-from biped_drake.config import WalkConfig
+from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control import dipm
 from biped_drake.control.plan import (
     PLAN_COM0,
@@ -52,6 +52,28 @@ class WalkingSetup:
     z_c: float
     inertia: np.ndarray
     initial_plan: np.ndarray
+
+
+FOOT_CLEARANCE = 0.01  # [m] the least lateral gap between the two soles
+
+
+def min_step_width(legs, step_width: float) -> float:
+    """Return the least lateral distance [m] of the foot centers that keeps the soles apart.
+
+    The soles' half widths plus FOOT_CLEARANCE: the inner bound of the footstep reach (the
+    DIPM's clamp and the step adjustment's), so a landing or a swing path (its y moves
+    monotonically from lift-off to landing) never crosses the stance sole; a push toward the
+    stance leg is answered in two steps. Raises ConfigError when the nominal step_width [m]
+    is below it.
+    """
+    w_min = legs[RIGHT].foot.half_width + legs[LEFT].foot.half_width + FOOT_CLEARANCE
+    if step_width < w_min - 1e-12:
+        raise ConfigError(
+            "gait.step_width",
+            f"{step_width:g} m puts the soles less than {FOOT_CLEARANCE:g} m apart (their "
+            f"widths: {w_min - FOOT_CLEARANCE:g} m); use at least {w_min:g} m",
+        )
+    return w_min
 
 
 def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSetup:
@@ -95,7 +117,7 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
     com0 = dynamics.center_of_mass(robot.tree, kin)
     planner = dipm.FootPlacementPlanner(
         gait, poles=tuple(g.poles), max_step_length=g.max_step_length,
-        lateral_width=(0.5 * w, 3.0 * w),
+        lateral_width=(min_step_width(legs, w), 3.0 * w),
     )  # fmt: skip
     reference = WalkingReference(gait, schedule, com0, z_c)
     # Centroidal inertia at the standing pose: H's rotational block shifted to the COM.
