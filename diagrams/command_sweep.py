@@ -2,8 +2,8 @@
 """Walking acceptance over a grid of commands (velocity x step period) on each plant, on Dask.
 
     python diagrams/command_sweep.py [--plants impulse drake] [--velocities 0 0.1 ...]
-        [--periods 0.4 0.45 ...] [--duration 10] [--workers N | --scheduler ADDRESS]
-        [--out results/command_sweep]
+        [--periods 0.4 0.45 ...] [--duration 10] [--adaptation]
+        [--workers N | --scheduler ADDRESS] [--out results/command_sweep]
 
 Every (plant, v, T) is one 10 s walk (`biped_drake.walking.task.walk_task`, one Dask task
 each); a walk passes the default walk's acceptance when it completes without a fall, its mean
@@ -11,7 +11,8 @@ speed over the last 5 s is within 10 % of v (2 cm/s at v = 0), its COM RMS error
 1 cm, its ZMP stays inside the support polygon and its lateral drift is under 0.15 m. Writes
 results.csv and sweep.json (biped_drake.sweep) and command_sweep.png (a pass/fail map per
 plant with the ZMP margins) in --out; a rerun with the same --out skips the walks done.
-Exit status 0 all pass, 1 some fail, 2 bad arguments, 130 interrupted.
+--adaptation: the step adjustment on (`gait.adaptation`). Exit status 0 all pass, 1 some
+fail, 2 bad arguments, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ def build_parser() -> ScriptParser:
         metavar="S", help="step periods [s] (0.4 0.45 0.5 0.55 0.6)",
     )  # fmt: skip
     p.add_argument("--duration", type=positive, default=10.0, help="simulated s per walk (10)")
+    p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     add_sweep_arguments(p, default_out="results/command_sweep")
     return p
 
@@ -106,7 +108,7 @@ def main(argv=None) -> int:
     runs = []
     for plant, v, T in itertools.product(args.plants, args.velocities, args.periods):
         params = {"plant": plant, "gait.velocity": v, "gait.step_period": T,
-                  "duration": args.duration}  # fmt: skip
+                  "duration": args.duration, "gait.adaptation": args.adaptation}  # fmt: skip
         try:
             config_from_params(params)
         except ConfigError as err:
