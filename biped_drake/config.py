@@ -139,6 +139,10 @@ class GaitConfig:
     disturbance_gain: float = 0.5  # DIPM disturbance estimate filter gain (0: the paper's)
     adaptation: bool = False  # step adjustment every control period (False: the paper's)
     max_foot_speed: float = 1.0  # [m/s] how fast the step adjustment may move a landing point
+    # [m] capture-point errors at touchdown below this are left to the DIPM (step adjustment)
+    adjust_deadband: float = 0.001
+    # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
+    lateral_horizon: int = 3
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -184,6 +188,10 @@ class GaitConfig:
         if not isinstance(self.adaptation, bool):
             raise ConfigError(p + "adaptation", f"must be true or false, got {self.adaptation!r}")
         _in_range(p + "max_foot_speed", self.max_foot_speed, 0.0, 10.0, lo_open=True, unit="m/s")
+        _in_range(p + "adjust_deadband", self.adjust_deadband, 0.0, 0.05, unit="m")
+        n = self.lateral_horizon
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 10:
+            raise ConfigError(p + "lateral_horizon", f"must be an integer in [0, 10], got {n!r}")
 
 
 @dataclass

@@ -13,8 +13,9 @@ COM disturbance since the touchdown shows at touchdown as the capture-point erro
 and landing the foot at the DIPM's point u plus delta puts the capture point where the plan
 had it relative to the new stance foot: the next step starts as planned, shifted by delta
 (the capture-point rule; IHMC's ICP step adjustment with weight 1 on the footstep). Errors
-within a deadband (a few mm: the posture controller's tracking error of an undisturbed
-step) are left to the DIPM, so an undisturbed walk is the paper's.
+within a deadband (`gait.adjust_deadband`, 1 mm: about the posture controller's tracking
+error of an undisturbed step; the lateral capture point passes only ~8 mm inside the
+stance foot, so a larger one leaves small pushes unanswered) are left to the DIPM.
 
 The landing point is kept inside the swing leg's reach relative to the stance foot:
 |x - x_st| <= max_step_length and sigma (y - y_st) in [w_min, w_max] (sigma: +1 when the

@@ -56,6 +56,7 @@ from biped_drake.control.step_adjust import (
     capture_point,
     landing_error,
 )
+from biped_drake.control.step_mpc import LateralPlacement
 from biped_drake.control.swing import swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
@@ -214,6 +215,9 @@ class FootstepPlanner(LeafSystem):
             land = shift + self.planner.next_landing(
                 ph.step, p_c[:2] - shift, v_c[:2], p_st[:2] - shift, offset
             )
+            placement = self.adjustment.placement
+            if placement is not None:  # laterally: the placement QP over a few steps
+                land[1] = placement.landing(ph.step, p_c[1], v_c[1], p_st[1], shift[1])
         plan = np.zeros(PLAN_SIZE)
         plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
         plan[PLAN_U] = land
@@ -277,7 +281,8 @@ class StepAdjustment:
     reference: WalkingReference
     limits: StepLimits
     control_ticks: int
-    deadband: float = 0.005  # [m] capture-point errors at touchdown left to the DIPM
+    deadband: float = 0.001  # [m] capture-point errors at touchdown left to the DIPM
+    placement: LateralPlacement | None = None  # lateral landings at step starts (None: Eq 39)
 
 
 class _UpperLayer(LeafSystem):

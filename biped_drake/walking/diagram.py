@@ -23,6 +23,7 @@ from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.posture import PostureGains
 from biped_drake.control.step_adjust import StepLimits
+from biped_drake.control.step_mpc import LateralPlacement
 from biped_drake.model.robot import RobotModel
 from biped_drake.sim.disturbances import PushSource
 from biped_drake.sim.verify import DynamicsVerifier
@@ -90,16 +91,20 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
     """Return the planner's step adjustment of config.gait.adaptation (None: off).
 
     The swing foot's reach is the DIPM planner's own clamp (step length, and sideways from
-    the stance foot between half and three step widths: the soles, 0.10 m wide, may then
-    overlap, as the paper's planner lets them; neither plant models contact between the
-    feet), its speed config.gait.max_foot_speed.
+    the stance foot between the soles' width + 1 cm and three step widths:
+    `walking.setup.min_step_width`), its speed config.gait.max_foot_speed; the lateral
+    landing at each step's start from the placement QP over config.gait.lateral_horizon
+    steps (`control.step_mpc`; 0: Eq 39, clamped).
     """
     g = config.gait
     if not g.adaptation:
         return None
     planner = setup.planner
     limits = StepLimits(planner.max_step_length, planner.lateral_width, g.max_foot_speed)
-    return StepAdjustment(setup.reference, limits, config.control_ticks)
+    placement = LateralPlacement(planner, g.lateral_horizon) if g.lateral_horizon else None
+    return StepAdjustment(
+        setup.reference, limits, config.control_ticks, g.adjust_deadband, placement
+    )
 
 
 def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
