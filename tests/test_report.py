@@ -436,7 +436,7 @@ def test_summary_table_shows_measured_command_and_paper_values():
 
 def test_fall_definition_has_four_criteria():
     """fall_mask: tilt over 30 deg, COM under 70 % of nominal, a non-foot link touching, or
-    the feet interpenetrating by more than 1 mm."""
+    the feet interpenetrating by more than 5 mm."""
     nominal = 0.46
     tilt = np.array([0.0, 30.0, 30.5, 0.0, 0.0, 0.0, 0.0])
     height = np.array([0.46, 0.46, 0.46, 0.7 * 0.46 + 1e-9, 0.7 * 0.46 - 1e-9, 0.46, 0.46])
@@ -447,10 +447,10 @@ def test_fall_definition_has_four_criteria():
     assert "tilt 30.5 deg > 30 deg" in report.fall_reason(30.5, 0.46, 0.01, nominal)
     assert "COM height" in report.fall_reason(0.0, 0.3, 0.01, nominal)
     assert "'r_shin' touches" in report.fall_reason(0.0, 0.46, -0.01, nominal, "r_shin")
-    feet = np.array([0.0, 0.001, 0.001 + 1e-9])
+    feet = np.array([0.0, 0.005, 0.005 + 1e-9])
     mask = report.fall_mask(np.zeros(3), np.full(3, 0.46), np.full(3, 0.01), nominal, feet)
     np.testing.assert_array_equal(mask, [False, False, True])
-    assert "feet collide" in report.fall_reason(0.0, 0.46, 0.01, nominal, "", 0.002)
+    assert "feet collide" in report.fall_reason(0.0, 0.46, 0.01, nominal, "", 0.006)
 
 
 def test_fall_from_logged_monitor_signals():

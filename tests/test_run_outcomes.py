@@ -168,7 +168,7 @@ def test_feet_interpenetrating_is_a_fall(robot):
     assert report.fall_mask(tilt, height, clearance, setup.z_c, feet)
     reason = report.fall_reason(tilt, height, clearance, setup.z_c, "", feet)
     assert reason.startswith("the feet collide (50.0 mm")
-    assert not report.fall_mask(tilt, height, clearance, setup.z_c, 0.001)  # a 1 mm scuff
+    assert not report.fall_mask(tilt, height, clearance, setup.z_c, 0.005)  # a 5 mm scuff
 
 
 def test_body_clearance_sees_a_link_on_the_ground(robot):

@@ -58,9 +58,11 @@ FALL_TILT_DEG = 30.0  # base z axis tilted more than this from the world z axis 
 FALL_HEIGHT_RATIO = 0.7  # COM height above the ground below this fraction of its nominal
 FALL_CLEARANCE = 0.0  # [m] a link other than a foot at or below this height: touches ground
 # [m] the feet's collision boxes interpenetrating by more than this: the soles collide (the
-# plants do not collide the feet with each other; 1 mm: a scuff, beyond it a collision the
-# simulated dynamics did not see)
-FALL_FOOT_PENETRATION = 0.001
+# plants do not collide the feet with each other). Below it, a scuff: the position-controlled
+# swing foot would be deflected by a few mm (the rigid boxes' square edges and a tilted
+# foot make 1-3 mm brushes common when the feet pass 1 cm apart); beyond it, a collision
+# the simulated dynamics did not see.
+FALL_FOOT_PENETRATION = 0.005
 
 
 _REQUIRED = {  # key: trailing shape (None = any width)
