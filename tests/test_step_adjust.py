@@ -89,11 +89,13 @@ def test_adjusted_landing_stays_inside_the_reach_and_speed():
 
 
 def test_reach_keeps_the_soles_apart():
-    """The footstep reach's inner lateral bound is the two soles' width plus 1 cm: the feet's
-    collision boxes (0.1 m wide, read here from the URDF) and FOOT_CLEARANCE; a nominal
-    step_width below it is a ConfigError naming gait.step_width."""
+    """With adaptation, the step adjustment's and the placement QP's inner lateral bound is
+    the two soles' width plus 1 cm: the feet's collision boxes (0.1 m wide, read here from
+    the URDF) and FOOT_CLEARANCE; a nominal step_width below it is a ConfigError naming
+    gait.step_width. The paper's planner keeps its clamp of half a step width."""
     import xml.etree.ElementTree as ET
 
+    from biped_drake.walking.diagram import build_walking_diagram
     from biped_drake.walking.setup import FOOT_CLEARANCE, make_setup
 
     config = WalkConfig()
@@ -105,9 +107,15 @@ def test_reach_keeps_the_soles_apart():
     ]
     assert widths == [0.1, 0.1]
     w_min = sum(widths) / 2 + FOOT_CLEARANCE
-    assert make_setup(config).planner.lateral_width == pytest.approx((w_min, 0.36), abs=1e-15)
+    assert make_setup(config).planner.lateral_width == pytest.approx((0.06, 0.36), abs=1e-15)
+    adapted = build_walking_diagram(WalkConfig(gait=GaitConfig(adaptation=True)))
+    adjustment = adapted.planner.adjustment
+    assert adjustment.limits.lateral_width == pytest.approx((w_min, 0.36), abs=1e-15)
+    assert adjustment.placement.lateral_width == adjustment.limits.lateral_width
+    narrow = GaitConfig(adaptation=True, step_width=w_min - 1e-3)
     with pytest.raises(ConfigError, match="gait.step_width"):
-        make_setup(WalkConfig(gait=GaitConfig(step_width=w_min - 1e-3)))
+        build_walking_diagram(WalkConfig(gait=narrow))
+    build_walking_diagram(WalkConfig(gait=GaitConfig(step_width=w_min - 1e-3)))  # paper's
 
 
 @pytest.mark.parametrize(
@@ -151,14 +159,19 @@ def test_a_push_in_the_swing_moves_the_landing_point_toward_it():
     adaptation the planned left landing moves left during the push (by cm: the capture-point
     error), then back as the posture controller's ankle strategy absorbs the push; the
     next step's command is shifted by the adjustment in force at the touchdown. Without
-    adaptation the landing point is the DIPM's throughout."""
+    adaptation the landing point is the DIPM's throughout (and the feet collide in step 5:
+    the paper's answer to this push steps the right sole into the left one)."""
     push = "3.275,0,50,0,0.1"
     logs = {}
     for adaptation in (False, True):
         config = WalkConfig(duration=4.2, verify_every=0, gait=GaitConfig(adaptation=adaptation))
         config.pushes.append(load_push(push))
         result = run_walk(config)
-        assert result.outcome == "completed"
+        if adaptation:
+            assert result.outcome == "completed"
+        else:
+            assert result.outcome == "fell" and "feet collide" in result.reason
+            assert result.end_time > 3.6  # the log holds step 5's start
         logs[adaptation] = _steps(result.log)
     paper, adapted = logs[False][4], logs[True][4]
     assert np.all(paper[:, PLAN_P_LAND][:, :2] == paper[:, PLAN_U])

@@ -67,8 +67,8 @@ def test_bounded_answer_is_clarabels_and_inside_the_bounds(planner):
     """Under the soles' bound (pushed states that make it bind), the landing equals
     Clarabel's solution of the same program (1e-6 m: its tolerance) and lies inside the
     bounds (1e-12 m); the bound binds in most of these cases."""
-    mpc = LateralPlacement(planner, horizon=3)
-    lo, hi = planner.lateral_width
+    lo, hi = 0.11, 0.36  # the soles' bound of the step adjustment (walking.setup)
+    mpc = LateralPlacement(planner, horizon=3, lateral_width=(lo, hi))
     rng = np.random.default_rng(1)
     binding = 0
     for _ in range(40):
@@ -103,6 +103,8 @@ def test_bounded_answer_is_clarabels_and_inside_the_bounds(planner):
 def test_bad_arguments_and_an_uncertified_solve(planner, monkeypatch):
     with pytest.raises(ValueError, match="lateral_width"):
         LateralPlacement(FootPlacementPlanner(planner.gait))
+    with pytest.raises(ValueError, match="lateral_width"):
+        LateralPlacement(planner, lateral_width=(0.2, 0.1))
     with pytest.raises(ValueError, match="horizon"):
         LateralPlacement(planner, horizon=0)
     with pytest.raises(ValueError, match="terminal"):

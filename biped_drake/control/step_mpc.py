@@ -42,9 +42,9 @@ __all__ = ["LateralPlacement"]
 class LateralPlacement:
     """Lateral landing points over `horizon` steps under the planner's lateral bounds, (1).
 
-    planner: the FootPlacementPlanner whose DIPM (A, B, omega), commanded gait and
-    lateral_width (w_min, w_max) [m] are used; horizon N >= 1 steps; terminal weight w_N and
-    input weight r [1/m^2 of the cost's units] > 0.
+    planner: the FootPlacementPlanner whose DIPM (A, B, omega) and commanded gait are used;
+    horizon N >= 1 steps; terminal weight w_N and input weight r [1/m^2 of the cost's units]
+    > 0; lateral_width (w_min, w_max) [m] the bounds (default: the planner's clamp).
     """
 
     def __init__(
@@ -53,9 +53,16 @@ class LateralPlacement:
         horizon: int = 3,
         terminal: float = 10.0,
         input_weight: float = 0.1,
+        lateral_width: tuple[float, float] | None = None,
     ):
-        if planner.lateral_width is None:
-            raise ValueError("the planner needs lateral_width (the reach's lateral bounds)")
+        if lateral_width is None:
+            lateral_width = planner.lateral_width
+        if lateral_width is None:
+            raise ValueError("lateral_width (the reach's lateral bounds) is needed")
+        lo, hi = (float(w) for w in lateral_width)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise ValueError(f"lateral_width must be (w_min, w_max), w_min <= w_max, got "
+                             f"{lateral_width!r}")  # fmt: skip
         N = int(horizon)
         if N < 1 or N != horizon:
             raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
@@ -63,7 +70,7 @@ class LateralPlacement:
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         self.planner, self.horizon = planner, N
-        self.lateral_width = planner.lateral_width
+        self.lateral_width = (lo, hi)
         A, B = planner.A, planner.B
         S = np.diag([1.0, 1.0 / planner.omega**2, 1.0])
         # e_j = Phi_j e_0 + Gam_j delta (j = 1..N)

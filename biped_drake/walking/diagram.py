@@ -35,7 +35,7 @@ from biped_drake.walking.controllers import (
     StepAdjustment,
 )
 from biped_drake.walking.monitor import FallMonitor
-from biped_drake.walking.setup import WalkingSetup, make_setup
+from biped_drake.walking.setup import WalkingSetup, make_setup, min_step_width
 
 __all__ = ["WalkingDiagram", "build_walking_diagram", "make_plant"]
 
@@ -90,18 +90,23 @@ def make_plant(config: WalkConfig, robot: RobotModel, terrain=None, initial_conf
 def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment | None:
     """Return the planner's step adjustment of config.gait.adaptation (None: off).
 
-    The swing foot's reach is the DIPM planner's own clamp (step length, and sideways from
-    the stance foot between the soles' width + 1 cm and three step widths:
-    `walking.setup.min_step_width`), its speed config.gait.max_foot_speed; the lateral
-    landing at each step's start from the placement QP over config.gait.lateral_horizon
-    steps (`control.step_mpc`; 0: Eq 39, clamped).
+    The swing foot's reach: the DIPM planner's step length, and sideways from the stance
+    foot between the soles' width + 1 cm (`walking.setup.min_step_width`: the soles never
+    meet) and three step widths; its speed config.gait.max_foot_speed; the lateral landing
+    at each step's start from the placement QP over config.gait.lateral_horizon steps
+    (`control.step_mpc`; 0: Eq 39, clamped by the reach).
     """
     g = config.gait
     if not g.adaptation:
         return None
     planner = setup.planner
-    limits = StepLimits(planner.max_step_length, planner.lateral_width, g.max_foot_speed)
-    placement = LateralPlacement(planner, g.lateral_horizon) if g.lateral_horizon else None
+    lateral = (min_step_width(setup.legs, g.step_width), planner.lateral_width[1])
+    limits = StepLimits(planner.max_step_length, lateral, g.max_foot_speed)
+    placement = (
+        LateralPlacement(planner, g.lateral_horizon, lateral_width=lateral)
+        if g.lateral_horizon
+        else None
+    )
     return StepAdjustment(
         setup.reference, limits, config.control_ticks, g.adjust_deadband, placement
     )

@@ -60,11 +60,12 @@ FOOT_CLEARANCE = 0.01  # [m] the least lateral gap between the two soles
 def min_step_width(legs, step_width: float) -> float:
     """Return the least lateral distance [m] of the foot centers that keeps the soles apart.
 
-    The soles' half widths plus FOOT_CLEARANCE: the inner bound of the footstep reach (the
-    DIPM's clamp and the step adjustment's), so a landing or a swing path (its y moves
-    monotonically from lift-off to landing) never crosses the stance sole; a push toward the
-    stance leg is answered in two steps. Raises ConfigError when the nominal step_width [m]
-    is below it.
+    The soles' half widths plus FOOT_CLEARANCE: the inner bound of the step adjustment's
+    reach (`gait.adaptation`), so a landing or a swing path (its y moves monotonically from
+    lift-off to landing) never crosses the stance sole; a push toward the stance leg is
+    answered in two steps. (The paper's planner keeps its clamp of half a step width: its
+    walks are held to the fall definition's feet check instead.) Raises ConfigError when
+    the nominal step_width [m] is below it.
     """
     w_min = legs[RIGHT].foot.half_width + legs[LEFT].foot.half_width + FOOT_CLEARANCE
     if step_width < w_min - 1e-12:
@@ -117,7 +118,7 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
     com0 = dynamics.center_of_mass(robot.tree, kin)
     planner = dipm.FootPlacementPlanner(
         gait, poles=tuple(g.poles), max_step_length=g.max_step_length,
-        lateral_width=(min_step_width(legs, w), 3.0 * w),
+        lateral_width=(0.5 * w, 3.0 * w),
     )  # fmt: skip
     reference = WalkingReference(gait, schedule, com0, z_c)
     # Centroidal inertia at the standing pose: H's rotational block shifted to the COM.
