@@ -344,7 +344,10 @@ def test_keyboard_interrupt_keeps_finished_rows(tmp_path):
     sweep.json says interrupted, exit_code is 130, the cluster is closed, and a rerun does
     only the remaining runs."""
     out = tmp_path / "out"
-    runs = [{"x": x, "sleep": 0.3} for x in range(8)]
+    # 12 runs of 0.6 s on one worker: the interrupt (after the first row) lands seconds
+    # before the last one even on a loaded machine (with 8 of 0.3 s it once came too late)
+    n = 12
+    runs = [{"x": x, "sleep": 0.6} for x in range(n)]
     main = threading.main_thread().ident
 
     def interrupt() -> None:
@@ -363,17 +366,17 @@ def test_keyboard_interrupt_keeps_finished_rows(tmp_path):
     result = run_sweep(runs, square, out, workers=1, progress=False)
     sender.join(timeout=1)
     assert result.interrupted and result.exit_code == 130
-    assert 1 <= result.done < 8 and len(result.remaining) == 8 - result.done
+    assert 1 <= result.done < n and len(result.remaining) == n - result.done
     _, rows = read_csv(out / "results.csv")
     assert sorted(r["id"] for r in rows) == sorted(row["id"] for row in result.rows)
     meta = json.loads((out / "sweep.json").read_text())
-    assert meta["interrupted"] is True and meta["totals"]["remaining"] == 8 - result.done
+    assert meta["interrupted"] is True and meta["totals"]["remaining"] == n - result.done
     new = set(psutil.Process().children(recursive=True)) - before
     _, alive = psutil.wait_procs(list(new), timeout=10)
     assert not [p for p in alive if "resource_tracker" not in " ".join(_cmdline(p))]
     again = run_sweep(runs, square, out, workers=0, progress=False)
-    assert (again.done, again.skipped) == (8 - result.done, result.done)
-    assert again.counts == {"completed": 8} and not again.interrupted
+    assert (again.done, again.skipped) == (n - result.done, result.done)
+    assert again.counts == {"completed": n} and not again.interrupted
 
 
 def test_progress_lines_on_stderr(tmp_path, capsys):
