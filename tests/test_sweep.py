@@ -340,42 +340,51 @@ def test_identical_cells_on_1_and_2_workers(tmp_path):
 
 
 def test_keyboard_interrupt_keeps_finished_rows(tmp_path):
-    """Ctrl-C (SIGINT to the main thread) mid-sweep: the finished rows stay in results.csv,
-    sweep.json says interrupted, exit_code is 130, the cluster is closed, and a rerun does
-    only the remaining runs."""
+    """Ctrl-C (SIGINT to the sweep's process) mid-sweep: the finished rows stay in
+    results.csv, sweep.json says interrupted, exit_code is 130, the cluster's processes end,
+    and a rerun does only the remaining runs. The sweep runs in a child process, so that the
+    signal reaches the main thread running it whatever runs the tests (pytest-xdist)."""
     out = tmp_path / "out"
-    # 12 runs of 0.6 s on one worker: the interrupt (after the first row) lands seconds
-    # before the last one even on a loaded machine (with 8 of 0.3 s it once came too late)
     n = 12
-    runs = [{"x": x, "sleep": 0.6} for x in range(n)]
-    main = threading.main_thread().ident
-
-    def interrupt() -> None:
-        """Send SIGINT once results.csv holds a row (within 30 s)."""
-        deadline = time.monotonic() + 30.0
-        while time.monotonic() < deadline:
-            path = out / "results.csv"
-            if path.is_file() and len(path.read_text().splitlines()) >= 2:
-                signal.pthread_kill(main, signal.SIGINT)
-                return
-            time.sleep(0.01)
-
-    sender = threading.Thread(target=interrupt, daemon=True)
-    sender.start()
-    before = set(psutil.Process().children(recursive=True))  # e.g. multiprocessing's tracker
-    result = run_sweep(runs, square, out, workers=1, progress=False)
-    sender.join(timeout=1)
-    assert result.interrupted and result.exit_code == 130
-    assert 1 <= result.done < n and len(result.remaining) == n - result.done
+    code = (
+        "import json\n"
+        "from biped_drake.sweep import run_sweep\n"
+        "from biped_drake.sweep.testing import square\n"
+        f"runs = [{{'x': x, 'sleep': 0.6}} for x in range({n})]\n"
+        f"r = run_sweep(runs, square, {str(out)!r}, workers=1, progress=False)\n"
+        "print(json.dumps({'interrupted': r.interrupted, 'exit_code': r.exit_code,"
+        " 'done': r.done, 'remaining': len(r.remaining)}))\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        deadline = time.monotonic() + 120.0
+        path = out / "results.csv"
+        while not (path.is_file() and len(path.read_text().splitlines()) >= 2):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, "no row within 120 s"
+            time.sleep(0.02)
+        cluster = psutil.Process(proc.pid).children(recursive=True)  # its Dask processes
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr
+    info = json.loads(stdout.strip().splitlines()[-1])
+    assert info["interrupted"] and info["exit_code"] == 130, info
+    done = info["done"]
+    assert 1 <= done < n and info["remaining"] == n - done
     _, rows = read_csv(out / "results.csv")
-    assert sorted(r["id"] for r in rows) == sorted(row["id"] for row in result.rows)
+    assert len(rows) == done
     meta = json.loads((out / "sweep.json").read_text())
-    assert meta["interrupted"] is True and meta["totals"]["remaining"] == n - result.done
-    new = set(psutil.Process().children(recursive=True)) - before
-    _, alive = psutil.wait_procs(list(new), timeout=10)
+    assert meta["interrupted"] is True and meta["totals"]["remaining"] == n - done
+    _, alive = psutil.wait_procs(cluster, timeout=10)
     assert not [p for p in alive if "resource_tracker" not in " ".join(_cmdline(p))]
+    runs = [{"x": x, "sleep": 0.6} for x in range(n)]
     again = run_sweep(runs, square, out, workers=0, progress=False)
-    assert (again.done, again.skipped) == (n - result.done, result.done)
+    assert (again.done, again.skipped) == (n - done, done)
     assert again.counts == {"completed": n} and not again.interrupted
 
 
