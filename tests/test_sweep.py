@@ -347,7 +347,10 @@ def test_keyboard_interrupt_keeps_finished_rows(tmp_path):
     out = tmp_path / "out"
     n = 12
     code = (
-        "import json\n"
+        "import json, signal\n"
+        # a process started with SIGINT ignored (e.g. a CI job run in the background by a
+        # shell) keeps it ignored: a terminal's Ctrl-C reaches a process with the default
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from biped_drake.sweep import run_sweep\n"
         "from biped_drake.sweep.testing import square\n"
         f"runs = [{{'x': x, 'sleep': 0.6}} for x in range({n})]\n"
