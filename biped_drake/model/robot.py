@@ -227,6 +227,10 @@ class RobotModel:
         self.contact_p_L = np.array(points, dtype=float).reshape(-1, 3)
         self.contact_radius = np.array(radii, dtype=float)
         self.feet = feet
+        # the first two feet's collision-box half extents in their sole frames (foot_penetration)
+        self._foot_half_extents = [
+            np.array([f.half_length, f.half_width, f.half_height]) for f in feet[:2]
+        ]
         self._extract_probes(inspector, order, {foot.link for foot in feet})
 
     def _extract_probes(self, inspector, order, foot_links) -> None:
@@ -492,10 +496,9 @@ class RobotModel:
         if len(self.feet) < 2:
             return 0.0
         boxes = []
-        for foot in self.feet[:2]:
+        for foot, half in zip(self.feet[:2], self._foot_half_extents, strict=True):
             R_WS, p_WSo = self.foot_pose(kin, foot)
-            half = np.array([foot.half_length, foot.half_width, foot.half_height])
-            boxes += [np.ascontiguousarray(R_WS), p_WSo + foot.half_height * R_WS[:, 2], half]
+            boxes += [np.ascontiguousarray(R_WS), p_WSo + half[2] * R_WS[:, 2], half]
         return float(collide.box_penetration_kernel(*boxes))
 
     def com(self, x, kin: Kinematics | None = None) -> np.ndarray:

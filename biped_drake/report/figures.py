@@ -281,22 +281,32 @@ def _run_parallel(jobs, workers: int, failed: list) -> list | None:
     # fork: the workers inherit matplotlib's import and the jobs (closures and the log are
     # not pickled); only the results (paths) and exceptions come back.
     context = multiprocessing.get_context("fork")
-    order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 0.0))
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_set_jobs,
                                initargs=(jobs,))  # fmt: skip
     with pool:
         try:  # the first submit forks the workers
-            futures = {k: pool.submit(_run_job_at, k) for k in order}
+            futures = {k: pool.submit(_run_job_at, k) for k in _costliest_first(jobs)}
         except OSError as err:  # e.g. no memory or processes left for a fork
             _log.warning("figures drawn one after the other: cannot fork workers (%s)", err)
             pool.shutdown(wait=True, cancel_futures=True)
             return None
-        results = []
-        for k, (name, _, _) in enumerate(jobs):
-            try:
-                results.append(futures[k].result())
-            except Exception as err:  # reported by the caller, naming the figure
-                failed.append((name, err))
+        return _gather(futures, jobs, failed)
+
+
+def _costliest_first(jobs) -> list[int]:
+    """Return the job indices, the slowest figures (`_COST`) first."""
+    return sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 0.0))
+
+
+def _gather(futures: dict, jobs, failed: list) -> list:
+    """Return the results of the futures {job index: future} in job order (failures, named
+    by their figure, go to failed)."""
+    results = []
+    for k, (name, _, _) in enumerate(jobs):
+        try:
+            results.append(futures[k].result())
+        except Exception as err:  # reported by the caller, naming the figure
+            failed.append((name, err))
     return results
 
 
@@ -381,15 +391,8 @@ class FigureWorkers:
 
 def _run_on(pool, jobs, failed: list) -> list:
     """Return the paths of the jobs drawn by a started pool (failures go to failed)."""
-    order = sorted(range(len(jobs)), key=lambda k: -_COST.get(jobs[k][0], 0.0))
-    futures = {k: pool.submit(_draw, jobs[k][1], jobs[k][2]) for k in order}
-    results = []
-    for k, (name, _, _) in enumerate(jobs):
-        try:
-            results.append(futures[k].result())
-        except Exception as err:  # reported by the caller, naming the figure
-            failed.append((name, err))
-    return results
+    futures = {k: pool.submit(_draw, jobs[k][1], jobs[k][2]) for k in _costliest_first(jobs)}
+    return _gather(futures, jobs, failed)
 
 
 def _raise_failed(failed) -> None:
