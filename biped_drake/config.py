@@ -143,6 +143,9 @@ class GaitConfig:
     adjust_deadband: float = 0.001
     # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
     lateral_horizon: int = 3
+    # [m] the placement QP's ankle strategy: how far each step's pendulum pivot (the centre of
+    # pressure) may move from the stance sole's centre (control.step_mpc; 0: landings only)
+    cop_offset: float = 0.02
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -192,6 +195,7 @@ class GaitConfig:
         n = self.lateral_horizon
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 10:
             raise ConfigError(p + "lateral_horizon", f"must be an integer in [0, 10], got {n!r}")
+        _in_range(p + "cop_offset", self.cop_offset, 0.0, 0.05, unit="m")
 
 
 @dataclass

@@ -15,7 +15,14 @@ import pytest
 from biped_drake import run_walk
 from biped_drake.config import ConfigError, GaitConfig, WalkConfig, load_config
 from biped_drake.control import dipm
-from biped_drake.control.plan import PLAN_P_LAND, PLAN_P_STANCE, PLAN_SHIFT, PLAN_STEP, PLAN_U
+from biped_drake.control.plan import (
+    PLAN_COP,
+    PLAN_P_LAND,
+    PLAN_P_STANCE,
+    PLAN_SHIFT,
+    PLAN_STEP,
+    PLAN_U,
+)
 from biped_drake.control.step_adjust import (
     StepLimits,
     adjusted_landing,
@@ -187,12 +194,16 @@ def test_a_push_in_the_swing_moves_the_landing_point_toward_it():
     assert np.all(logs[False][5][:, PLAN_SHIFT] == 0.0)
 
 
-def test_a_push_toward_the_stance_leg_is_answered_in_two_steps():
+@pytest.mark.parametrize("cop_offset", [0.0, 0.02])
+def test_a_push_toward_the_stance_leg_is_answered_in_two_steps(cop_offset):
     """A 5.2 N s push toward the stance (right) foot in the double support of step 4: the
     left landing moves inward only to the soles' bound (0.11 m from the stance foot: no
-    crossover, the soles never meet), and the next step, by the right leg, lands outward of
-    its nominal 0.12 m by more than 1 cm; the walk goes on."""
-    config = WalkConfig(duration=5.0, verify_every=0, gait=GaitConfig(adaptation=True))
+    crossover, the soles never meet); the walk goes on. With landings only (cop_offset 0)
+    the next step, by the right leg, lands outward of its nominal 0.12 m by more than 1 cm;
+    with the ankle strategy the pivot offsets (within their 2 cm bound) take the rest, and
+    the steps after the pushed one keep the nominal width within 1 mm."""
+    g = GaitConfig(adaptation=True, cop_offset=cop_offset)
+    config = WalkConfig(duration=5.0, verify_every=0, gait=g)
     config.pushes.append(load_push("3.0,0,-52,0,0.1"))
     result = run_walk(config)
     assert result.outcome == "completed"
@@ -202,8 +213,15 @@ def test_a_push_toward_the_stance_leg_is_answered_in_two_steps():
     gap = steps[4][:, PLAN_P_LAND][:, 1] - steps[4][:, PLAN_P_STANCE][:, 1]  # the left one
     assert gap.min() == pytest.approx(w_min, abs=1e-12)  # held at the bound, never inside it
     assert gap[-1] < w_min + 0.001  # and still there (within 1 mm) at the touchdown
-    second = steps[5][-1]  # then the right foot, from the left stance
-    assert second[PLAN_P_STANCE][1] - second[PLAN_P_LAND][1] > 0.12 + 0.01
+    cop = result.log["plan"][:, PLAN_COP]
+    assert np.abs(cop).max() <= cop_offset + 1e-12 and np.all(cop[:, 0] == 0.0)
+    for k in (5, 6, 7):  # the right, left, right landings after the pushed step
+        last = steps[k][-1]
+        width = abs(last[PLAN_P_STANCE][1] - last[PLAN_P_LAND][1])
+        if cop_offset == 0.0 and k == 5:
+            assert width > 0.12 + 0.01
+        elif cop_offset > 0.0:
+            assert width == pytest.approx(0.12, abs=0.001)
 
 
 def load_push(text):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.solvers import ClarabelSolver, MathematicalProgram
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
 from biped_drake.config import WalkConfig
 from biped_drake.control import step_mpc
@@ -113,3 +113,112 @@ def test_bad_arguments_and_an_uncertified_solve(planner, monkeypatch):
     monkeypatch.setattr(step_mpc, "solve_qp", lambda *args: NEED_SOLVER)
     with pytest.raises(RuntimeError, match="not certified"):
         mpc.landing(4, 0.0, 0.2, -0.06)
+
+
+def _pivot_cost(planner, k, x, shift, d, c, terminal=10.0, r=0.1, r_c=1.0):
+    """Return the cost (1) of landings d and pivot offsets c (3,) each, by stepping Eq 38
+    with the pivot moved by c_j (the stance foot p_g + c_j), not the module's E column."""
+    A, B, om = planner.A, planner.B, planner.omega
+    s = np.diag([1.0, 1.0 / om**2, 1.0])
+    e = x - np.array([shift, 0.0, shift]) - planner.command(k)[1]
+    cost = r * d.dot(d) + r_c * c.dot(c)
+    for j in range(3):
+        moved = e + np.array([0.0, 0.0, 1.0]) * c[j]
+        e = A @ moved + B * d[j]
+        cost = cost + (terminal if j == 2 else 1.0) * e.dot(s @ e)
+    return cost
+
+
+def _step_rows(planner, k, x, shift, d):
+    """Return sigma_j (u_j - u_{j-1}) (3,) of landings d: the steps' signed widths."""
+    u = np.array([planner.command(k + 1 + j)[1, 2] for j in range(3)]) + shift + d
+    sigma = np.array([float(planner.gait.support_sign(k + 1 + j)) for j in range(3)])
+    return sigma * np.diff(np.r_[x[2], u])
+
+
+def _program_with_pivots(planner, k, x, shift, lo, hi, c_max):
+    """Return Clarabel's (d, c) of (1) with pivot offsets, from `_pivot_cost`."""
+    prog = MathematicalProgram()
+    d = prog.NewContinuousVariables(3, "d")
+    c = prog.NewContinuousVariables(3, "c")
+    prog.AddQuadraticCost(_pivot_cost(planner, k, x, shift, d, c), is_convex=True)
+    for row in _step_rows(planner, k, x, shift, d):
+        prog.AddLinearConstraint(row >= lo)
+        prog.AddLinearConstraint(row <= hi)
+    prog.AddBoundingBoxConstraint(-c_max, c_max, c)
+    options = SolverOptions()  # tight: the pushed states' cost spans ~6 decades
+    for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio"):
+        options.SetOption(ClarabelSolver.id(), name, 1e-12)
+    result = ClarabelSolver().Solve(prog, None, options)
+    assert result.is_success()
+    return result.GetSolution(d), result.GetSolution(c)
+
+
+# numpy's float/object-array products warn on pydrake Expressions (the values are right)
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
+def test_pivot_offsets_are_the_optimum_inside_their_box(planner):
+    """With the ankle strategy (cop_limit 2 cm) the module's (landings, pivot offsets) are
+    feasible (1e-12 m) and cost no more than Clarabel's solution of the program written
+    independently (`_pivot_cost`; 1e-12 relative), and they agree with it to 1e-7 m
+    (Clarabel at gaps of 1e-12: 7e-8 worst seen): for a strictly convex QP that makes them
+    the optimum. Both
+    bounds bind in some of these pushed states."""
+    lo, hi, c_max = 0.11, 0.36, 0.02
+    mpc = LateralPlacement(planner, horizon=3, lateral_width=(lo, hi), cop_limit=c_max)
+    rng = np.random.default_rng(2)
+    at_box = at_sole = 0
+    for _ in range(40):
+        k = int(rng.integers(2, 12))
+        x = _state(planner, k, rng, 4.0)
+        shift = float(rng.normal() * 0.01)
+        u, c0 = mpc.solve(k, x[0], x[1], x[2], shift)
+        d, c = mpc._z[:3].copy(), mpc._z[3:].copy()
+        assert u == planner.command(k + 1)[1, 2] + shift + d[0] and c0 == c[0]
+        rows = _step_rows(planner, k, x, shift, d)
+        assert np.all(rows >= lo - 1e-12) and np.all(rows <= hi + 1e-12)
+        assert np.all(np.abs(c) <= c_max + 1e-12)
+        d_ref, c_ref = _program_with_pivots(planner, k, x, shift, lo, hi, c_max)
+        cost, cost_ref = (_pivot_cost(planner, k, x, shift, a, b) for a, b in
+                          ((d, c), (d_ref, c_ref)))  # fmt: skip
+        assert cost <= cost_ref * (1.0 + 1e-12)
+        assert np.allclose(np.r_[d, c], np.r_[d_ref, c_ref], rtol=0.0, atol=1e-7)
+        # a second solve starts from the first's active set (another path: rounding)
+        assert mpc.landing(k, x[0], x[1], x[2], shift) == pytest.approx(u, abs=1e-14)
+        at_box += abs(c0) > c_max - 1e-9
+        at_sole += rows[0] < lo + 1e-9
+    assert at_box >= 5 and at_sole >= 5
+
+
+def test_pivot_offsets_keep_the_lateral_error_small_under_tracking_noise(planner):
+    """Eq 38 in closed loop with a random error of (0.5 mm, 1 mm/s, 0.3 mm) per step, the
+    size of the walk's one-step prediction residual on the SAP plant: with landings only the
+    soles' inner bound binds and the lateral COM error reaches centimetres; with pivot
+    offsets (2 cm) it stays within a few millimetres (seeded; the worst of 10 walks of 60
+    steps)."""
+    lat = (0.11, 0.36)
+    noise = np.array([0.0005, 0.001, 0.0003])
+    worst = {}
+    for c_max in (0.0, 0.02):
+        mpc = LateralPlacement(planner, horizon=3, lateral_width=lat, cop_limit=c_max)
+        E = planner.A[:, 2]
+        peak = 0.0
+        for seed in range(10):
+            rng = np.random.default_rng(seed)
+            y = planner.command(0)[1].copy()
+            for k in range(60):
+                peak = max(peak, abs(y[0] - planner.command(k)[1, 0]))
+                u, c0 = mpc.solve(k, *y)
+                y = planner.A @ y + planner.B * u + E * c0 + rng.normal(size=3) * noise
+        worst[c_max] = peak
+    assert worst[0.0] > 0.02
+    assert worst[0.02] < 0.005
+
+
+def test_cop_limit_is_checked(planner):
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(ValueError, match="cop_limit"):
+            LateralPlacement(planner, lateral_width=(0.11, 0.36), cop_limit=bad)
+    with pytest.raises(ValueError, match="cop_weight"):
+        LateralPlacement(planner, lateral_width=(0.11, 0.36), cop_limit=0.02, cop_weight=0.0)
+    free = LateralPlacement(planner, lateral_width=(0.11, 0.36))
+    assert free.solve(4, 0.0, 0.2, -0.06)[1] == 0.0

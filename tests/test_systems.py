@@ -11,6 +11,7 @@ from biped_drake.config import WalkConfig
 from biped_drake.control import dipm
 from biped_drake.control.plan import (
     PLAN_COM0,
+    PLAN_COP,
     PLAN_P_LAND,
     PLAN_P_STANCE,
     PLAN_P_SWING0,
@@ -79,8 +80,9 @@ def test_upper_layer_plans_for_the_support_in_force(schedule, control_ticks):
 
 
 def test_posture_target_matches_lipm_state(setup):
-    """While walking, the posture target is dipm.lipm_state about the stance foot from
-    the touchdown COM state (1e-13: rounding); before walking it is the command."""
+    """While walking, the posture target is dipm.lipm_state about the stance foot moved by
+    the plan's CoP offset, from the touchdown COM state (1e-13: rounding); before walking it
+    is the command."""
     ref = WalkingReference(setup.gait, setup.schedule, setup.reference.p0.tolist() + [0.0], 0.3)
     rng = np.random.default_rng(1)
     s = setup.schedule
@@ -92,7 +94,7 @@ def test_posture_target_matches_lipm_state(setup):
         com0 = plan[PLAN_COM0]
         tau = t - s.step_start_tick(k) * s.time_step
         expect = dipm.lipm_state(
-            com0[:2], com0[3:5], plan[PLAN_P_STANCE][:2], setup.gait.omega, tau
+            com0[:2], com0[3:5], plan[PLAN_P_STANCE][:2] + plan[PLAN_COP], setup.gait.omega, tau
         )
         for got, want, z in zip((p, v, a), expect, (0.3, 0.0, 0.0), strict=True):
             assert np.allclose(got, np.r_[want, z], rtol=1e-13, atol=1e-13)

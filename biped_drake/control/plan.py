@@ -13,6 +13,7 @@ from biped_drake.gait import LEFT, RIGHT
 
 __all__ = [
     "PLAN_COM0",
+    "PLAN_COP",
     "PLAN_LAND_RATE",
     "PLAN_P_LAND",
     "PLAN_P_STANCE",
@@ -39,7 +40,10 @@ PLAN_W_HAT = slice(25, 31)  # estimated constant step disturbance of Eq 38 (x, t
 PLAN_SHIFT = slice(31, 33)  # the command's shift by the step adjustments so far (x, y) [m]
 PLAN_LAND_RATE = slice(33, 35)  # the landing point's velocity (x, y) [m/s], W: its last change
 #   by the step adjustment over the control period (zero without one)
-PLAN_SIZE = 35
+PLAN_COP = slice(35, 37)  # offset (x, y) [m] of the step's pendulum pivot, the centre of
+#   pressure the posture target swings about, from the stance sole's centre (the placement
+#   QP's ankle strategy, `control.step_mpc`; zero without it)
+PLAN_SIZE = 37
 
 
 def other(side: int) -> int:

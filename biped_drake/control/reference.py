@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from biped_drake.control import dipm
-from biped_drake.control.plan import PLAN_COM0, PLAN_P_STANCE, PLAN_STEP
+from biped_drake.control.plan import PLAN_COM0, PLAN_COP, PLAN_P_STANCE, PLAN_STEP
 from biped_drake.gait import GaitSchedule, quintic
 
 __all__ = ["WalkingReference"]
@@ -77,8 +77,9 @@ class WalkingReference:
         """Return the posture controller's COM target (p, v, a) (3,) each at t [s].
 
         Before walking: the commanded initial movement and orbit. Walking: the LIPM about the
-        stance foot from the COM state at the step's touchdown (the COM "behaves like an
-        inverted pendulum with the posture controller"; the DIPM planner steers it to p^cmd).
+        stance foot (moved by the plan's CoP offset) from the COM state at the step's
+        touchdown (the COM "behaves like an inverted pendulum with the posture controller";
+        the DIPM planner steers it to p^cmd).
         """
         k = int(plan[PLAN_STEP])
         if k < 0 or t < self.t0:
@@ -89,9 +90,10 @@ class WalkingReference:
                 return p, v, a
             return self.command(t)
         tau = t - self.schedule.step_start_tick(k) * self.schedule.time_step
-        # The LIPM from the touchdown COM state about the stance foot (Eq 37, continuous).
+        # The LIPM from the touchdown COM state about the stance foot (Eq 37, continuous),
+        # its pivot moved by the plan's CoP offset (the ankle strategy; zero without it).
         xy, vxy, axy = dipm.lipm_closed_form(
-            plan[PLAN_COM0][:2], plan[PLAN_COM0][3:5], plan[PLAN_P_STANCE][:2],
+            plan[PLAN_COM0][:2], plan[PLAN_COM0][3:5], plan[PLAN_P_STANCE][:2] + plan[PLAN_COP],
             self.gait.omega, tau,
         )  # fmt: skip
         p, v, a = np.zeros(3), np.zeros(3), np.zeros(3)

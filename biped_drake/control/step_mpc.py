@@ -1,4 +1,4 @@
-"""Lateral foot placement over a few steps under the soles' bound: a small QP (extension).
+"""Lateral foot placement and ankle (CoP) offsets over a few steps under bounds: a small QP.
 
 Eq 39 places the next foot by state feedback on the DIPM error e(k) = x(k) - x^cmd(k),
 x = [p_c, pdot_c, p_g]; in the lateral plane its gains are large (about 10 m/m on the COM
@@ -8,20 +8,38 @@ for a landing centimetres inward, across the stance sole. The reach clamp
 nominal 0.12 m) then cuts that step and leaves the error to the next one, which Eq 39 again
 answers for one step only; the clamped loop can diverge in an oscillation of growing steps.
 
-Here the lateral landings u_0 (this step's), u_1, ..., u_{N-1} are chosen together. With
-delta_j = u_j - u_j^cmd, the error follows Eq 38 exactly (the commanded gait is an orbit of
-it): e_{j+1} = A e_j + B delta_j, so e_j = A^j e_0 + sum_{i<j} A^(j-1-i) B delta_i, and
+Here the lateral landings u_0 (this step's), u_1, ..., u_{N-1} are chosen together, and
+with the ankle strategy (`cop_limit` > 0) so are offsets c_0, ..., c_{N-1} of each step's
+pendulum pivot from the stance sole's centre (the centre of pressure the posture
+controller then tracks: `control.reference`). A pivot moved by c over a step acts as
+a stance foot moved by c does, so with delta_j = u_j - u_j^cmd the error follows Eq 38
+exactly (the commanded gait is an orbit of it):
 
-    min_delta  sum_{j=1..N} w_j e_j^T S e_j + r |delta|^2                        (1)
-    s.t.       w_min <= sigma_j (u_j - u_{j-1}) <= w_max,  j = 0..N-1,  u_{-1} = p_g(k)
+    e_{j+1} = A e_j + B delta_j + E c_j,   E = A[:, 2] (the pivot's column of A),
+
+and e_j is linear in (delta, c). The QP is
+
+    min  sum_{j=1..N} w_j e_j^T S e_j + r |delta|^2 + r_c |c|^2                  (1)
+    s.t. w_min <= sigma_j (u_j - u_{j-1}) <= w_max,  j = 0..N-1,  u_{-1} = p_g(k)
+         |c_j| <= c_max
 
 (S = diag(1, 1/omega^2, 1) weighs the COM position, its velocity as a distance and the
-foot; w_j = 1, the last one `terminal`; sigma_j the side of landing j). Only u_0 is used;
-the next decision solves again from the state then (receding horizon). The Hessian is
-constant: built once, the state enters the linear term and the bounds only. The QP (N
-variables, 2N rows) is solved by the certified active-set solver
+foot; w_j = 1, the last one `terminal`; sigma_j the side of landing j). Only u_0 and c_0 are
+used; the next decision solves again from the state then (receding horizon).
+
+Why the ankle input: the step-to-step map amplifies errors by e^(omega T) ~ 10 per step,
+and landings alone must undo that while 1 cm of inward room is all the soles leave. A
+tracking error of 0.5 mm per step then grows into centimetres of lateral COM error when the
+inner bound binds (a linear-model Monte Carlo in docs/decisions.md: 36 mm median worst error
+with landings only, 1.5 mm with c_max = 2 cm); on Drake's SAP plant the landings-only loop
+walks in a growing three-step oscillation. c_max leaves the ZMP margin: the sole's half
+width less c_max stays between the pivot and the sole's edge.
+
+The Hessian is constant: built once, the state enters the linear term and the bounds only.
+The QP (N or 2N variables, 2N or 4N rows) is solved by the certified active-set solver
 (`control.qp_active_set`); it is always feasible (each step's bound is relative to the one
-before), so a failure to certify is an error, never a silent answer.
+before, c = 0 is inside its box), so a failure to certify is an error, never a silent
+answer.
 
 Frames: world W, lateral coordinate y [m, m/s]. Imports: numpy, biped_drake.control
 (dipm, qp_active_set).
@@ -40,11 +58,13 @@ __all__ = ["LateralPlacement"]
 
 
 class LateralPlacement:
-    """Lateral landing points over `horizon` steps under the planner's lateral bounds, (1).
+    """Lateral landing points (and pivot offsets) over `horizon` steps under bounds, (1).
 
     planner: the FootPlacementPlanner whose DIPM (A, B, omega) and commanded gait are used;
     horizon N >= 1 steps; terminal weight w_N and input weight r [1/m^2 of the cost's units]
-    > 0; lateral_width (w_min, w_max) [m] the bounds (default: the planner's clamp).
+    > 0; lateral_width (w_min, w_max) [m] the bounds (default: the planner's clamp);
+    cop_limit c_max [m] >= 0 the pivot offsets' bound (0: landings only) and cop_weight r_c
+    > 0 their weight.
     """
 
     def __init__(
@@ -54,6 +74,8 @@ class LateralPlacement:
         terminal: float = 10.0,
         input_weight: float = 0.1,
         lateral_width: tuple[float, float] | None = None,
+        cop_limit: float = 0.0,
+        cop_weight: float = 1.0,
     ):
         if lateral_width is None:
             lateral_width = planner.lateral_width
@@ -66,55 +88,74 @@ class LateralPlacement:
         N = int(horizon)
         if N < 1 or N != horizon:
             raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
-        for name, value in (("terminal", terminal), ("input_weight", input_weight)):
+        for name, value in (
+            ("terminal", terminal), ("input_weight", input_weight), ("cop_weight", cop_weight)
+        ):  # fmt: skip
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if not (math.isfinite(cop_limit) and cop_limit >= 0.0):
+            raise ValueError(f"cop_limit must be finite and >= 0, got {cop_limit!r}")
         self.planner, self.horizon = planner, N
         self.lateral_width = (lo, hi)
+        self.cop_limit = float(cop_limit)
+        M = N if cop_limit > 0.0 else 0  # pivot offsets c_0..c_{M-1}
+        n = N + M
         A, B = planner.A, planner.B
+        E = A[:, 2].copy()
         S = np.diag([1.0, 1.0 / planner.omega**2, 1.0])
-        # e_j = Phi_j e_0 + Gam_j delta (j = 1..N)
+        # e_j = Phi_j e_0 + Gam_j z (j = 1..N), z = [delta; c]
         self._Phi = np.stack([np.linalg.matrix_power(A, j) for j in range(1, N + 1)])
-        self._Gam = np.zeros((N, 3, N))
+        self._Gam = np.zeros((N, 3, n))
         for j in range(N):
             for i in range(j + 1):
-                self._Gam[j, :, i] = np.linalg.matrix_power(A, j - i) @ B
+                A_ji = np.linalg.matrix_power(A, j - i)
+                self._Gam[j, :, i] = A_ji @ B
+                if M:
+                    self._Gam[j, :, N + i] = A_ji @ E
         w = np.ones(N)
         w[-1] = float(terminal)
         self._WS = w[:, None, None] * S  # (N, 3, 3)
-        H = float(input_weight) * np.eye(N)
+        H = np.diag(np.r_[np.full(N, float(input_weight)), np.full(M, float(cop_weight))])
         for j in range(N):
             H += self._Gam[j].T @ self._WS[j] @ self._Gam[j]
-        self._Q = 2.0 * H  # solve_qp's form: 1/2 d^T Q d - c^T d
-        # Rows of the bounds on d: sigma_j (d_j - d_{j-1}) <= w_max - sigma_j b_j and
-        # -sigma_j (d_j - d_{j-1}) <= -(w_min - sigma_j b_j), b_j the commanded step.
-        D = np.eye(N) - np.eye(N, k=-1)
-        self._D = D
-        self._guess = np.zeros(2 * N, dtype=bool)
-        self._d = np.zeros(N)
-        self._lam = np.zeros(2 * N)
+        self._Q = 2.0 * H  # solve_qp's form: 1/2 z^T Q z - c^T z
+        # Rows: sigma_j (d_j - d_{j-1}) <= w_max - sigma_j b_j and -sigma_j (d_j - d_{j-1})
+        # <= -(w_min - sigma_j b_j), b_j the commanded step; then +-c_j <= c_max.
+        self._D = np.eye(N) - np.eye(N, k=-1)
+        self._box = np.vstack([np.eye(M, n, N), -np.eye(M, n, N)])
+        self._N, self._M = N, M
+        self._guess = np.zeros(2 * n, dtype=bool)
+        self._z = np.zeros(n)
+        self._lam = np.zeros(2 * n)
 
-    def landing(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
-        """Return the lateral landing point y [m] (W) of the swing foot of step k: u_0 of (1).
+    def solve(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
+        """Return (u_0 [m] (W), c_0 [m]): the lateral landing point of step k's swing foot and
+        the offset of step k's pivot from the stance sole's centre (0 without cop_limit).
 
         p_cy [m], v_cy [m/s] the COM and p_gy [m] the stance foot at the step's start; the
         command is shifted laterally by shift_y [m] (the step adjustments so far).
         """
-        planner, N = self.planner, self.horizon
+        planner, N, M = self.planner, self._N, self._M
         cmd = np.stack([planner.command(k + j)[1] for j in range(N + 1)])  # (N+1, 3), y rows
         e0 = np.array([p_cy - shift_y, v_cy, p_gy - shift_y]) - cmd[0]
-        c = np.zeros(N)
+        c = np.zeros(N + M)
         for j in range(N):
             c -= 2.0 * self._Gam[j].T @ self._WS[j] @ (self._Phi[j] @ e0)
         u_cmd = cmd[1:, 2] + shift_y  # commanded landings of steps k+1..k+N, W
         base = np.diff(np.r_[p_gy, u_cmd])  # commanded step j from the actual stance
         sigma = np.array([planner.gait.support_sign(k + 1 + j) for j in range(N)], float)
         lo, hi = self.lateral_width
-        A = np.vstack([sigma[:, None] * self._D, -sigma[:, None] * self._D])
-        b = np.r_[hi - sigma * base, -(lo - sigma * base)]
-        code = solve_qp(self._Q, c, A, b, self._guess, self._d, self._lam)
+        SD = np.hstack([sigma[:, None] * self._D, np.zeros((N, M))])
+        A = np.vstack([SD, -SD, self._box])
+        b = np.r_[hi - sigma * base, -(lo - sigma * base), np.full(2 * M, self.cop_limit)]
+        code = solve_qp(self._Q, c, A, b, self._guess, self._z, self._lam)
         if code == NEED_SOLVER:
             raise RuntimeError(
                 f"LateralPlacement: the step {k} placement QP was not certified (e0 = {e0})"
             )
-        return float(u_cmd[0] + self._d[0])
+        return float(u_cmd[0] + self._z[0]), float(self._z[N]) if M else 0.0
+
+    def landing(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
+        """Return the lateral landing point y [m] (W) of the swing foot of step k: u_0 of (1)
+        (`solve`'s first value)."""
+        return self.solve(k, p_cy, v_cy, p_gy, shift_y)[0]

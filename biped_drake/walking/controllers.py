@@ -35,6 +35,7 @@ from biped_drake.control import dipm
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.plan import (
     PLAN_COM0,
+    PLAN_COP,
     PLAN_LAND_RATE,
     PLAN_P_LAND,
     PLAN_P_STANCE,
@@ -181,9 +182,9 @@ class FootstepPlanner(LeafSystem):
         # Predict the touchdown tick with the pendulum of the ending step (its pivot is the
         # previous stance foot; before step 0, the foot the initial movement swings over).
         old = context.get_discrete_state(0).get_value()
-        pivot = old[PLAN_P_STANCE] if ph.step > 0 else old[PLAN_P_SWING0]
+        pivot = old[PLAN_P_STANCE][:2] + old[PLAN_COP] if ph.step > 0 else old[PLAN_P_SWING0][:2]
         a_c = np.zeros(3)
-        a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot[:2])
+        a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
         p_c = p_c + h * v_c + 0.5 * h * h * a_c
         v_c = v_c + h * a_c
         stance = ph.stance
@@ -192,7 +193,7 @@ class FootstepPlanner(LeafSystem):
         p_st[2] = p_sw[2] = self.ground_height
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
         u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
-        adjusted = np.zeros(2)
+        adjusted, cop = np.zeros(2), np.zeros(2)
         if self.adjustment is not None and ph.step > 0:
             adjusted = old[PLAN_P_LAND][:2] - old[PLAN_U]
             u_prev, shift = old[PLAN_P_LAND][:2], shift + adjusted
@@ -217,7 +218,7 @@ class FootstepPlanner(LeafSystem):
             )
             placement = self.adjustment.placement
             if placement is not None:  # laterally: the placement QP over a few steps
-                land[1] = placement.landing(ph.step, p_c[1], v_c[1], p_st[1], shift[1])
+                land[1], cop[1] = placement.solve(ph.step, p_c[1], v_c[1], p_st[1], shift[1])
         plan = np.zeros(PLAN_SIZE)
         plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
         plan[PLAN_U] = land
@@ -227,6 +228,7 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_P_STANCE], plan[PLAN_P_SWING0] = p_st, p_sw
         plan[PLAN_P_LAND] = [land[0], land[1], self.ground_height]
         plan[PLAN_COM0] = np.r_[p_c, v_c]
+        plan[PLAN_COP] = cop
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_decisions += 1
 

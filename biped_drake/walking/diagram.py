@@ -94,7 +94,8 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
     foot between the soles' width + 1 cm (`walking.setup.min_step_width`: the soles never
     meet) and three step widths; its speed config.gait.max_foot_speed; the lateral landing
     at each step's start from the placement QP over config.gait.lateral_horizon steps
-    (`control.step_mpc`; 0: Eq 39, clamped by the reach).
+    (`control.step_mpc`; 0: Eq 39, clamped by the reach), with its ankle strategy: each
+    step's pivot up to config.gait.cop_offset from the stance sole's centre.
     """
     g = config.gait
     if not g.adaptation:
@@ -102,11 +103,17 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
     planner = setup.planner
     lateral = (min_step_width(setup.legs, g.step_width), planner.lateral_width[1])
     limits = StepLimits(planner.max_step_length, lateral, g.max_foot_speed)
-    placement = (
-        LateralPlacement(planner, g.lateral_horizon, lateral_width=lateral)
-        if g.lateral_horizon
-        else None
-    )
+    placement = None
+    if g.lateral_horizon:
+        half = min(leg.foot.half_width for leg in setup.legs.values())
+        if g.cop_offset >= half:
+            raise ConfigError(
+                "gait.cop_offset",
+                f"{g.cop_offset:g} m puts the pivot outside the sole (half width {half:g} m)",
+            )
+        placement = LateralPlacement(
+            planner, g.lateral_horizon, lateral_width=lateral, cop_limit=g.cop_offset
+        )
     return StepAdjustment(
         setup.reference, limits, config.control_ticks, g.adjust_deadband, placement
     )
