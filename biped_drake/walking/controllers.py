@@ -32,6 +32,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake._jit import kernel
 from biped_drake.control import dipm
+from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.plan import (
     PLAN_COM0,
@@ -388,7 +389,12 @@ class PostureController(_UpperLayer):
 
 
 class LegController(_UpperLayer):
-    """Hybrid position/force control of the legs; joint servo of the upper body."""
+    """Hybrid position/force control of the legs; joint servo of the upper body.
+
+    arm_swing: None (the arms held at rest, the paper's walk) or a `control.arm_swing.ArmSwing`
+    whose shoulder references are added to the rest pose at every update, blended in over
+    the initial movement (a smoothstep of t / t0).
+    """
 
     def __init__(
         self,
@@ -401,9 +407,11 @@ class LegController(_UpperLayer):
         kd_joint: float = 100.0,
         control_ticks: int = 1,
         gravity=(0.0, 0.0, -GRAVITY),
+        arm_swing: ArmSwing | None = None,
     ):
         super().__init__()
         self.robot, self.legs, self.schedule = robot, legs, schedule
+        self.arm_swing = arm_swing
         self.rs = RobotState(robot)
         self.N = robot.num_joints
         self.swing_height = float(swing_height)
@@ -416,6 +424,7 @@ class LegController(_UpperLayer):
         self.plan_port = self.DeclareVectorInputPort("plan", PLAN_SIZE)
         self.wrench_port = self.DeclareVectorInputPort("foot_wrench_ref", 12)
         theta_rest = np.asarray(theta_rest, float)
+        self._theta_rest = theta_rest.copy()
         # Joint references [theta_ref, thetadot_ref, thetaddot_ref, t_ref] of the servo joints,
         # consistent with the measured state at t_ref; the torque output extrapolates them to
         # its own time (second-order hold), so the base motion during the hold is compensated.
@@ -445,9 +454,11 @@ class LegController(_UpperLayer):
         N = self.N
         if ph.swing_phase < 0:
             old = ref.get_value()
-            if np.any(old[N : 3 * N] != 0.0):
+            if np.any(old[N : 3 * N] != 0.0) or self.arm_swing is not None:
                 new = np.zeros(3 * N + 1)
                 new[:N] = old[:N]
+                new[3 * N] = t
+                self._swing_arms(context, t, new)
                 ref.SetFromVector(new)
             return
         x, v = self.rs.split(self.state_port.Eval(context))
@@ -478,7 +489,23 @@ class LegController(_UpperLayer):
         if m > 0.0 and dt > 0.0:
             new[2 * N + joints] = (thetadot - old[N + joints]) / dt
         new[3 * N] = t
+        self._swing_arms(context, t, new, x, v)
         ref.SetFromVector(new)
+
+    def _swing_arms(self, context, t, new, x=None, v=None) -> None:
+        """new <- the shoulders' references of the arm swing (none without one)."""
+        if self.arm_swing is None:
+            return
+        if x is None:
+            x, v = self.rs.split(self.state_port.Eval(context))
+        t0, N = self.schedule.start_time, self.N
+        r = min(t / t0, 1.0) if t0 > 0.0 else 1.0
+        blend, blend_rate = r * r * (3.0 - 2.0 * r), (6.0 * r * (1.0 - r) / t0 if r < 1.0 else 0.0)
+        kin = self.robot.kinematics(x)
+        for j, (s, s_dot) in self.arm_swing.references(x, v, kin).items():
+            new[j] = self._theta_rest[j] + blend * s
+            new[N + j] = blend * s_dot + blend_rate * s
+            new[2 * N + j] = 0.0
 
     def _calc_torque(self, context, output):
         t = context.get_time()

@@ -20,6 +20,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from biped_drake.config import ConfigError, WalkConfig
+from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.posture import PostureGains
 from biped_drake.control.step_adjust import StepLimits
@@ -165,6 +166,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             setup.x0[12:].copy(),
             config.gait.swing_height,
             control_ticks=config.control_ticks,
+            arm_swing=ArmSwing(robot, setup.legs, setup.x0) if config.gait.arm_swing else None,
         )  # fmt: skip
     )
     legs.set_name("leg_controller")
