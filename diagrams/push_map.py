@@ -3,22 +3,22 @@
 
     python diagrams/push_map.py [--plant impulse] [--step 4] [--resolution 0.25]
         [--max-impulse 32] [--phases ds 20 50 80] [--directions 8] [--adaptation]
-        [--workers N | --scheduler ADDRESS] [--out results/push_map]
+        [--arm-swing] [--workers N | --scheduler ADDRESS] [--out results/push_map]
 
-The default walk (0.25 m/s, 0.5 s/step) is pushed once at the torso (the base link) for
-0.1 s, horizontally, starting at a phase of step --step (default 4, right stance, t = 3 s):
-"ds" (the start of its double support) or a percentage of its swing; in one of --directions
-directions (0 deg = +x forward, 90 deg = +y left, counter-clockwise). A push of impulse J
-[N s] is a force J / 0.1 s. The robot survives a push when its walk completes 4 s after the
+The default walk (0.25 m/s, 0.5 s/step) is pushed once at the torso (the base link) for 0.1
+s, horizontally, starting at a phase of step --step (default 4, right stance, t = 3 s): "ds"
+(the start of its double support) or a percentage of its swing; in one of --directions
+directions (0 deg = +x forward, 90 deg = +y left, counter-clockwise). A push of impulse J [N
+s] is a force J / 0.1 s. The robot survives a push when its walk completes 4 s after the
 push without a fall (DESIGN's one definition) and walks on (mean speed over the last 2 s
 within 50 % of the command). Per cell, the survived impulse is found by bisection to
---resolution between 0 and --max-impulse (a cell that survives the max is reported as
-">= max"); every walk is one Dask task, each bisection round one sweep over the open cells
-(all rounds on one cluster). Writes results.csv and sweep.json (every walk), push_map.csv (a
-row per cell) and push_map.png (polar maps per phase) in --out; prints the table, the worst
-cell last. --adaptation walks with the step adjustment on (`gait.adaptation`; default: the
-paper's planner). Exit status 0, 2 bad arguments (or an --out folder that holds another
-sweep's runs), 130 interrupted.
+--resolution between 0 and --max-impulse (a cell that survives the max is reported as ">=
+max"); every walk is one Dask task, each bisection round one sweep over the open cells (all
+rounds on one cluster). Writes results.csv and sweep.json (every walk), push_map.csv (a row
+per cell) and push_map.png (polar maps per phase) in --out; prints the table, the worst cell
+last. --adaptation walks with the step adjustment on (`gait.adaptation`; default: the
+paper's planner), --arm-swing with the arm swing (`gait.arm_swing`). Exit status 0, 2 bad
+arguments (or an --out folder that holds another sweep's runs), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -71,8 +71,10 @@ def push_time(phase: str, step: int) -> float:
     return t_step + g.double_support + float(phase) / 100.0 * (g.step_period - g.double_support)
 
 
-def params_of(cell: Cell, impulse: float, plant: str, adaptation: bool = False) -> dict:
-    """Return the walk_task params of one push of the cell."""
+def params_of(
+    cell: Cell, impulse: float, plant: str, adaptation: bool = False, arm_swing: bool = False
+) -> dict:
+    """Return the walk_task params of one push of the cell (gait.arm_swing only when on)."""
     f = impulse / PUSH_DURATION
     a = math.radians(cell.angle)
     fx, fy = round(f * math.cos(a), 9) + 0.0, round(f * math.sin(a), 9) + 0.0
@@ -81,7 +83,7 @@ def params_of(cell: Cell, impulse: float, plant: str, adaptation: bool = False) 
         "duration": round(cell.t_push + PUSH_DURATION + AFTER, 9),
         "push": f"{cell.t_push:g},{fx:g},{fy:g},0,{PUSH_DURATION:g}",
         "gait.adaptation": adaptation,
-    }
+    } | ({"gait.arm_swing": True} if arm_swing else {})
 
 
 def survived(row: dict, velocity: float) -> bool:
@@ -107,6 +109,7 @@ def build_parser() -> ScriptParser:
     )  # fmt: skip
     p.add_argument("--directions", type=positive_int, default=8, help="directions (8)")
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
+    p.add_argument("--arm-swing", action="store_true", help="arm swing on (gait.arm_swing)")
     add_sweep_arguments(p, default_out="results/push_map")
     return p
 
@@ -135,7 +138,9 @@ def bisect(cells, args, session) -> list:
         runs = {}
         for c in todo:
             J = c.next_impulse(args.max_impulse)
-            runs[f"{c.phase}/{c.angle:g}/{J:g}"] = params_of(c, J, args.plant, args.adaptation)
+            runs[f"{c.phase}/{c.angle:g}/{J:g}"] = params_of(
+                c, J, args.plant, args.adaptation, args.arm_swing
+            )
         result = run_sweep(
             runs, walk_task, args.out, workers=args.workers, scheduler=args.scheduler,
             retries=args.retries, session=session,
@@ -225,7 +230,9 @@ def main(argv=None) -> int:
         print(f"{c.phase:>6s} {describe(c.angle):>14s}  {at_least}{c.lo:6.2f}"
               f"         ({c.lo / mass:.3f}, {c.walks})")  # fmt: skip
     worst = min(cells, key=lambda c: c.lo)
-    label = ", step adjustment" if args.adaptation else ""
+    label = (", step adjustment" if args.adaptation else "") + (
+        ", arm swing" if args.arm_swing else ""
+    )
     figure = plot(cells, args.phases, out / "push_map.png", args.max_impulse, args.plant, label)
     print(f"figure: {figure}")
     print(f"worst cell: {worst.phase} {describe(worst.angle)}: {worst.lo:g} N s "

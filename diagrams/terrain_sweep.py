@@ -2,18 +2,20 @@
 """Blind walks over ground the controller does not know: pass/fail and margin per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
-        [--adaptation] [--workers N | --scheduler ADDRESS] [--out results/terrain_sweep]
+        [--adaptation] [--arm-swing] [--workers N | --scheduler ADDRESS]
+        [--out results/terrain_sweep]
 
-The default walk (0.25 m/s) over each terrain of the families (every feature starts at
-x = 0.8 m, which the robot reaches at about t = 4 s): single steps of -8 to +5 cm, slopes of
--10 to +10 deg, side slopes of +-3 and +-5 deg, 0.3 m long holes of 1, 3 and 5 cm, random
-tiles of +-0.5 to +-2 cm over 0.2 m squares. The controller is blind (it assumes flat ground
-at z = 0). A walk passes when it completes without a fall and its mean speed over the last
-5 s is at least 80 % of the command; its margins: that speed ratio and the minimum ZMP
-margin. One Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar
-per terrain, by family) in --out and prints the table. --adaptation: the step adjustment on
-(`gait.adaptation`). Exit status 0 (whatever passed), 2 bad arguments (or an --out folder
-that holds another sweep's runs), 130 interrupted.
+The default walk (0.25 m/s) over each terrain of the families (every feature starts at x =
+0.8 m, which the robot reaches at about t = 4 s): single steps of -8 to +5 cm, slopes of -10
+to +10 deg, side slopes of +-3 and +-5 deg, 0.3 m long holes of 1, 3 and 5 cm, random tiles
+of +-0.5 to +-2 cm over 0.2 m squares. The controller is blind (it assumes flat ground at z
+= 0). A walk passes when it completes without a fall and its mean speed over the last 5 s is
+at least 80 % of the command; its margins: that speed ratio and the minimum ZMP margin. One
+Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar per terrain,
+by family) in --out and prints the table. --adaptation: the step adjustment on
+(`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`). Exit status 0 (whatever
+passed), 2 bad arguments (or an --out folder that holds another sweep's runs), 130
+interrupted.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ def build_parser() -> ScriptParser:
     p.add_argument("--plant", choices=("impulse", "drake"), default="impulse")
     p.add_argument("--duration", type=positive, default=10.0, help="simulated s per walk (10)")
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
+    p.add_argument("--arm-swing", action="store_true", help="arm swing on (gait.arm_swing)")
     p.add_argument(
         "--families", nargs="+", choices=list(FAMILIES), default=list(FAMILIES),
         help="terrain families (all)",
@@ -98,7 +101,7 @@ def main(argv=None) -> int:
     specs = [s for fam in args.families for s in FAMILIES[fam]]
     runs = [
         {"plant": args.plant, "duration": args.duration, "terrain": s,
-         "gait.adaptation": args.adaptation}
+         "gait.adaptation": args.adaptation} | ({"gait.arm_swing": True} if args.arm_swing else {})
         for s in specs
     ]  # fmt: skip
     with setup_errors_exit(parser.prog):

@@ -504,3 +504,32 @@ def test_add_sweep_arguments():
     other = argparse.ArgumentParser()
     add_sweep_arguments(other, default_out="results/sweep")
     assert other.parse_args([]).out == Path("results/sweep")
+
+
+def _script_module(name, monkeypatch):
+    """Return diagrams/<name>.py imported as a module (registered while the test runs)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "diagrams" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, name, module)  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_push_map_and_terrain_sweep_pass_the_arm_swing_to_the_walks(monkeypatch):
+    """push_map.py and terrain_sweep.py with --arm-swing give walks whose config has
+    gait.arm_swing on (and without it, params without the key: the runs' ids unchanged)."""
+    from biped_drake.walking.task import config_from_params
+
+    push_map = _script_module("push_map", monkeypatch)
+    cell = push_map.Cell("50", 90.0, 3.3)
+    on = push_map.params_of(cell, 2.0, "impulse", True, True)
+    off = push_map.params_of(cell, 2.0, "impulse", True)
+    assert "gait.arm_swing" not in off and on == off | {"gait.arm_swing": True}
+    config = config_from_params(on)
+    assert config.gait.arm_swing and config.gait.adaptation
+    assert push_map.build_parser().parse_args(["--arm-swing"]).arm_swing
+    terrain_sweep = _script_module("terrain_sweep", monkeypatch)
+    assert terrain_sweep.build_parser().parse_args(["--arm-swing"]).arm_swing
