@@ -146,6 +146,9 @@ class GaitConfig:
     # [m] the placement QP's ankle strategy: how far each step's pendulum pivot (the centre of
     # pressure) may move from the stance sole's centre (control.step_mpc; 0: landings only)
     cop_offset: float = 0.02
+    # [m] the same in x: > 0 places the sagittal landings by the placement QP too, each
+    # step's pivot up to this far ahead of or behind the sole's centre (0: Eq 39 in x)
+    sagittal_cop_offset: float = 0.0
     # the shoulders swing to cancel the legs' yaw momentum (control.arm_swing; paper ref. [17])
     arm_swing: bool = False
 
@@ -198,6 +201,7 @@ class GaitConfig:
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 10:
             raise ConfigError(p + "lateral_horizon", f"must be an integer in [0, 10], got {n!r}")
         _in_range(p + "cop_offset", self.cop_offset, 0.0, 0.05, unit="m")
+        _in_range(p + "sagittal_cop_offset", self.sagittal_cop_offset, 0.0, 0.08, unit="m")
         if not isinstance(self.arm_swing, bool):
             raise ConfigError(p + "arm_swing", f"must be true or false, got {self.arm_swing!r}")
 

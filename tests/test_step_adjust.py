@@ -22,6 +22,7 @@ from biped_drake.control.plan import (
     PLAN_SHIFT,
     PLAN_STEP,
     PLAN_U,
+    PLAN_W_HAT,
 )
 from biped_drake.control.step_adjust import (
     StepLimits,
@@ -123,6 +124,26 @@ def test_reach_keeps_the_soles_apart():
     with pytest.raises(ConfigError, match="gait.step_width"):
         build_walking_diagram(WalkConfig(gait=narrow))
     build_walking_diagram(WalkConfig(gait=GaitConfig(step_width=w_min - 1e-3)))  # paper's
+
+
+def test_pivot_offsets_stay_on_the_sole():
+    """The placement QPs' pivot bounds come from the config (lateral 2 cm by default, the
+    sagittal QP only when gait.sagittal_cop_offset > 0); a bound reaching the sole's edge
+    (half width 0.05 m; the sagittal range, 0.08 m, is inside this robot's half length 0.1 m)
+    is a ConfigError naming the field."""
+    from biped_drake.walking.diagram import build_walking_diagram
+
+    adjustment = build_walking_diagram(WalkConfig(gait=GaitConfig(adaptation=True))).planner
+    adjustment = adjustment.adjustment
+    assert adjustment.placement.cop_limit == 0.02 and adjustment.sagittal is None
+    g = GaitConfig(adaptation=True, sagittal_cop_offset=0.04)
+    sagittal = build_walking_diagram(WalkConfig(gait=g)).planner.adjustment.sagittal
+    assert (sagittal.plane, sagittal.cop_limit, sagittal.lateral_width) == (0, 0.04, (-0.3, 0.3))
+    g = GaitConfig(adaptation=True, cop_offset=0.05)  # in the config's range, not the sole's
+    with pytest.raises(ConfigError, match="gait.cop_offset.*outside the sole"):
+        build_walking_diagram(WalkConfig(gait=g))
+    with pytest.raises(ConfigError, match="gait.sagittal_cop_offset"):
+        GaitConfig(adaptation=True, sagittal_cop_offset=0.09)  # the config's range: 0.08
 
 
 @pytest.mark.parametrize(
@@ -254,3 +275,20 @@ def test_adaptation_keeps_the_nominal_walk_and_survives_a_push_the_paper_does_no
             outcomes[adaptation] = run_walk(config).outcome
         # the paper's controller falls (or its state diverges as it does: "stopped")
         assert outcomes[False] in ("fell", "stopped") and outcomes[True] == "completed", push
+
+
+@pytest.mark.slow
+def test_the_sagittal_placement_keeps_the_nominal_walk():
+    """With the sagittal placement QP too (pivots up to 4 cm ahead or behind), the 10 s
+    default walk keeps COM RMS <= 1 mm and the ZMP margin >= 20 mm, its x pivot offsets
+    inside the bound; and the planner's disturbance estimate is not fooled by them (the
+    one-step prediction includes the ending step's pivot offset: without it the estimate
+    fed the offsets back and the walk fell at 5.3 s)."""
+    g = GaitConfig(adaptation=True, sagittal_cop_offset=0.04)
+    result = run_walk(WalkConfig(duration=10.0, verify_every=0, gait=g))
+    assert result.outcome == "completed"
+    assert result.metrics["com_rms_error"] <= 1e-3
+    assert result.metrics["zmp_margin_min"] >= 0.020
+    plan = result.log["plan"]
+    assert np.abs(plan[:, PLAN_COP][:, 0]).max() <= 0.04 + 1e-12
+    assert np.abs(plan[:, PLAN_W_HAT][:, 0]).max() < 0.005  # [m]: the COM row of w_hat

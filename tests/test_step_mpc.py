@@ -15,7 +15,7 @@ from biped_drake.config import WalkConfig
 from biped_drake.control import step_mpc
 from biped_drake.control.dipm import FootPlacementPlanner
 from biped_drake.control.qp_active_set import NEED_SOLVER
-from biped_drake.control.step_mpc import LateralPlacement
+from biped_drake.control.step_mpc import StepPlacement
 from biped_drake.walking.setup import make_setup
 
 
@@ -52,7 +52,7 @@ def _state(planner, k, rng, scale):
 def test_unbounded_answer_is_the_least_squares_minimizer(planner):
     """With bounds far away the first landing is the least-squares minimizer's (1e-12 m)."""
     free = FootPlacementPlanner(planner.gait, lateral_width=(-10.0, 10.0))
-    mpc = LateralPlacement(free, horizon=3, terminal=10.0, input_weight=0.1)
+    mpc = StepPlacement(free, horizon=3, terminal=10.0, input_weight=0.1)
     rng = np.random.default_rng(0)
     for _ in range(40):
         k = int(rng.integers(2, 12))
@@ -68,7 +68,7 @@ def test_bounded_answer_is_clarabels_and_inside_the_bounds(planner):
     Clarabel's solution of the same program (1e-6 m: its tolerance) and lies inside the
     bounds (1e-12 m); the bound binds in most of these cases."""
     lo, hi = 0.11, 0.36  # the soles' bound of the step adjustment (walking.setup)
-    mpc = LateralPlacement(planner, horizon=3, lateral_width=(lo, hi))
+    mpc = StepPlacement(planner, horizon=3, lateral_width=(lo, hi))
     rng = np.random.default_rng(1)
     binding = 0
     for _ in range(40):
@@ -102,47 +102,49 @@ def test_bounded_answer_is_clarabels_and_inside_the_bounds(planner):
 
 def test_bad_arguments_and_an_uncertified_solve(planner, monkeypatch):
     with pytest.raises(ValueError, match="lateral_width"):
-        LateralPlacement(FootPlacementPlanner(planner.gait))
+        StepPlacement(FootPlacementPlanner(planner.gait))
     with pytest.raises(ValueError, match="lateral_width"):
-        LateralPlacement(planner, lateral_width=(0.2, 0.1))
+        StepPlacement(planner, lateral_width=(0.2, 0.1))
     with pytest.raises(ValueError, match="horizon"):
-        LateralPlacement(planner, horizon=0)
+        StepPlacement(planner, horizon=0)
     with pytest.raises(ValueError, match="terminal"):
-        LateralPlacement(planner, terminal=0.0)
-    mpc = LateralPlacement(planner)
+        StepPlacement(planner, terminal=0.0)
+    mpc = StepPlacement(planner)
     monkeypatch.setattr(step_mpc, "solve_qp", lambda *args: NEED_SOLVER)
     with pytest.raises(RuntimeError, match="not certified"):
         mpc.landing(4, 0.0, 0.2, -0.06)
 
 
-def _pivot_cost(planner, k, x, shift, d, c, terminal=10.0, r=0.1, r_c=1.0):
+def _pivot_cost(planner, k, x, shift, d, c, plane=1, w=None, terminal=10.0, r=0.1, r_c=1.0):
     """Return the cost (1) of landings d and pivot offsets c (3,) each, by stepping Eq 38
-    with the pivot moved by c_j (the stance foot p_g + c_j), not the module's E column."""
+    with the pivot moved by c_j (the stance foot p_g + c_j), not the module's E column, and
+    the step disturbance w (3,) added at each step."""
     A, B, om = planner.A, planner.B, planner.omega
     s = np.diag([1.0, 1.0 / om**2, 1.0])
-    e = x - np.array([shift, 0.0, shift]) - planner.command(k)[1]
+    e = x - np.array([shift, 0.0, shift]) - planner.command(k)[plane]
     cost = r * d.dot(d) + r_c * c.dot(c)
     for j in range(3):
         moved = e + np.array([0.0, 0.0, 1.0]) * c[j]
-        e = A @ moved + B * d[j]
+        e = A @ moved + B * d[j] + (0.0 if w is None else w)
         cost = cost + (terminal if j == 2 else 1.0) * e.dot(s @ e)
     return cost
 
 
-def _step_rows(planner, k, x, shift, d):
-    """Return sigma_j (u_j - u_{j-1}) (3,) of landings d: the steps' signed widths."""
-    u = np.array([planner.command(k + 1 + j)[1, 2] for j in range(3)]) + shift + d
+def _step_rows(planner, k, x, shift, d, plane=1):
+    """Return sigma_j (u_j - u_{j-1}) (3,) of landings d: the steps' signed widths (plane 1)
+    or lengths (plane 0, sigma = 1)."""
+    u = np.array([planner.command(k + 1 + j)[plane, 2] for j in range(3)]) + shift + d
     sigma = np.array([float(planner.gait.support_sign(k + 1 + j)) for j in range(3)])
-    return sigma * np.diff(np.r_[x[2], u])
+    return (sigma if plane == 1 else 1.0) * np.diff(np.r_[x[2], u])
 
 
-def _program_with_pivots(planner, k, x, shift, lo, hi, c_max):
+def _program_with_pivots(planner, k, x, shift, lo, hi, c_max, plane=1, w=None):
     """Return Clarabel's (d, c) of (1) with pivot offsets, from `_pivot_cost`."""
     prog = MathematicalProgram()
     d = prog.NewContinuousVariables(3, "d")
     c = prog.NewContinuousVariables(3, "c")
-    prog.AddQuadraticCost(_pivot_cost(planner, k, x, shift, d, c), is_convex=True)
-    for row in _step_rows(planner, k, x, shift, d):
+    prog.AddQuadraticCost(_pivot_cost(planner, k, x, shift, d, c, plane, w), is_convex=True)
+    for row in _step_rows(planner, k, x, shift, d, plane):
         prog.AddLinearConstraint(row >= lo)
         prog.AddLinearConstraint(row <= hi)
     prog.AddBoundingBoxConstraint(-c_max, c_max, c)
@@ -156,37 +158,47 @@ def _program_with_pivots(planner, k, x, shift, lo, hi, c_max):
 
 # numpy's float/object-array products warn on pydrake Expressions (the values are right)
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
-def test_pivot_offsets_are_the_optimum_inside_their_box(planner):
-    """With the ankle strategy (cop_limit 2 cm) the module's (landings, pivot offsets) are
-    feasible (1e-12 m) and cost no more than Clarabel's solution of the program written
-    independently (`_pivot_cost`; 1e-12 relative), and they agree with it to 1e-7 m
-    (Clarabel at gaps of 1e-12: 7e-8 worst seen): for a strictly convex QP that makes them
-    the optimum. Both
-    bounds bind in some of these pushed states."""
-    lo, hi, c_max = 0.11, 0.36, 0.02
-    mpc = LateralPlacement(planner, horizon=3, lateral_width=(lo, hi), cop_limit=c_max)
+@pytest.mark.parametrize("plane", [1, 0])
+def test_pivot_offsets_are_the_optimum_inside_their_box(planner, plane):
+    """With the ankle strategy (cop_limit 2 cm lateral, 4 cm sagittal) the module's
+    (landings, pivot offsets) are feasible (1e-12 m) and cost no more than Clarabel's
+    solution of the program written independently (`_pivot_cost`, with a random step
+    disturbance w in the sagittal plane; 1e-12 relative), and Clarabel's point lies within
+    the distance its cost excess allows by strong convexity (1e-9 m slack for its
+    feasibility): for a strictly convex QP that makes them the optimum. Both bounds bind in
+    some of these pushed states."""
+    if plane == 1:
+        lo, hi, c_max, scale = 0.11, 0.36, 0.02, 4.0
+    else:
+        lo, hi, c_max, scale = -0.3, 0.3, 0.04, 20.0
+    mpc = StepPlacement(planner, horizon=3, lateral_width=(lo, hi), cop_limit=c_max, plane=plane)
+    lam_min = np.linalg.eigvalsh(0.5 * mpc._Q).min()  # the cost's Hessian is Q / 2
     rng = np.random.default_rng(2)
-    at_box = at_sole = 0
+    at_box = at_reach = 0
     for _ in range(40):
         k = int(rng.integers(2, 12))
-        x = _state(planner, k, rng, 4.0)
+        x = planner.command(k)[plane] + rng.normal(size=3) * scale * np.array([0.01, 0.05, 0.005])
         shift = float(rng.normal() * 0.01)
-        u, c0 = mpc.solve(k, x[0], x[1], x[2], shift)
+        w = None if plane == 1 else rng.normal(size=3) * np.array([0.002, 0.01, 0.0])
+        u, c0 = mpc.solve(k, x[0], x[1], x[2], shift, w)
         d, c = mpc._z[:3].copy(), mpc._z[3:].copy()
-        assert u == planner.command(k + 1)[1, 2] + shift + d[0] and c0 == c[0]
-        rows = _step_rows(planner, k, x, shift, d)
+        assert u == planner.command(k + 1)[plane, 2] + shift + d[0] and c0 == c[0]
+        rows = _step_rows(planner, k, x, shift, d, plane)
         assert np.all(rows >= lo - 1e-12) and np.all(rows <= hi + 1e-12)
         assert np.all(np.abs(c) <= c_max + 1e-12)
-        d_ref, c_ref = _program_with_pivots(planner, k, x, shift, lo, hi, c_max)
-        cost, cost_ref = (_pivot_cost(planner, k, x, shift, a, b) for a, b in
+        d_ref, c_ref = _program_with_pivots(planner, k, x, shift, lo, hi, c_max, plane, w)
+        cost, cost_ref = (_pivot_cost(planner, k, x, shift, a, b, plane, w) for a, b in
                           ((d, c), (d_ref, c_ref)))  # fmt: skip
         assert cost <= cost_ref * (1.0 + 1e-12)
-        assert np.allclose(np.r_[d, c], np.r_[d_ref, c_ref], rtol=0.0, atol=1e-7)
+        # strong convexity: f(z_ref) - f(z*) >= lambda_min |z_ref - z*|^2 (z_ref feasible to
+        # Clarabel's 1e-12), so Clarabel's cost excess bounds its distance from the optimum
+        dist = np.linalg.norm(np.r_[d, c] - np.r_[d_ref, c_ref])
+        assert dist <= np.sqrt(max(cost_ref - cost, 0.0) / lam_min) + 1e-9
         # a second solve starts from the first's active set (another path: rounding)
-        assert mpc.landing(k, x[0], x[1], x[2], shift) == pytest.approx(u, abs=1e-14)
+        assert mpc.solve(k, x[0], x[1], x[2], shift, w)[0] == pytest.approx(u, abs=1e-14)
         at_box += abs(c0) > c_max - 1e-9
-        at_sole += rows[0] < lo + 1e-9
-    assert at_box >= 5 and at_sole >= 5
+        at_reach += rows[0] < lo + 1e-9 or rows[0] > hi - 1e-9
+    assert at_box >= 5 and at_reach >= 3
 
 
 def test_pivot_offsets_keep_the_lateral_error_small_under_tracking_noise(planner):
@@ -199,7 +211,7 @@ def test_pivot_offsets_keep_the_lateral_error_small_under_tracking_noise(planner
     noise = np.array([0.0005, 0.001, 0.0003])
     worst = {}
     for c_max in (0.0, 0.02):
-        mpc = LateralPlacement(planner, horizon=3, lateral_width=lat, cop_limit=c_max)
+        mpc = StepPlacement(planner, horizon=3, lateral_width=lat, cop_limit=c_max)
         E = planner.A[:, 2]
         peak = 0.0
         for seed in range(10):
@@ -217,8 +229,10 @@ def test_pivot_offsets_keep_the_lateral_error_small_under_tracking_noise(planner
 def test_cop_limit_is_checked(planner):
     for bad in (-0.01, float("nan")):
         with pytest.raises(ValueError, match="cop_limit"):
-            LateralPlacement(planner, lateral_width=(0.11, 0.36), cop_limit=bad)
+            StepPlacement(planner, lateral_width=(0.11, 0.36), cop_limit=bad)
+    with pytest.raises(ValueError, match="plane"):
+        StepPlacement(planner, lateral_width=(0.11, 0.36), plane=2)
     with pytest.raises(ValueError, match="cop_weight"):
-        LateralPlacement(planner, lateral_width=(0.11, 0.36), cop_limit=0.02, cop_weight=0.0)
-    free = LateralPlacement(planner, lateral_width=(0.11, 0.36))
+        StepPlacement(planner, lateral_width=(0.11, 0.36), cop_limit=0.02, cop_weight=0.0)
+    free = StepPlacement(planner, lateral_width=(0.11, 0.36))
     assert free.solve(4, 0.0, 0.2, -0.06)[1] == 0.0

@@ -1,4 +1,4 @@
-"""Lateral foot placement and ankle (CoP) offsets over a few steps under bounds: a small QP.
+"""Foot placement and ankle (CoP) offsets over a few steps under bounds: a small QP per plane.
 
 Eq 39 places the next foot by state feedback on the DIPM error e(k) = x(k) - x^cmd(k),
 x = [p_c, pdot_c, p_g]; in the lateral plane its gains are large (about 10 m/m on the COM
@@ -41,8 +41,13 @@ The QP (N or 2N variables, 2N or 4N rows) is solved by the certified active-set 
 before, c = 0 is inside its box), so a failure to certify is an error, never a silent
 answer.
 
-Frames: world W, lateral coordinate y [m, m/s]. Imports: numpy, biped_drake.control
-(dipm, qp_active_set).
+The sagittal plane (plane 0) is the same program in x with sigma_j = 1 and the bounds
+-+max_step_length on each step (the DIPM's and the step adjustment's reach), and the
+planner's constant step disturbance estimate w (its `compensation` for Eq 39) in the
+predictions: e_j gains sum_{m<j} A^m w.
+
+Frames: world W, the plane's coordinate (y lateral, x sagittal) [m, m/s]. Imports: numpy,
+biped_drake.control (dipm, qp_active_set).
 """
 
 from __future__ import annotations
@@ -54,17 +59,18 @@ import numpy as np
 from biped_drake.control.dipm import FootPlacementPlanner
 from biped_drake.control.qp_active_set import NEED_SOLVER, solve_qp
 
-__all__ = ["LateralPlacement"]
+__all__ = ["StepPlacement"]
 
 
-class LateralPlacement:
-    """Lateral landing points (and pivot offsets) over `horizon` steps under bounds, (1).
+class StepPlacement:
+    """Landing points (and pivot offsets) of one plane over `horizon` steps under bounds, (1).
 
     planner: the FootPlacementPlanner whose DIPM (A, B, omega) and commanded gait are used;
     horizon N >= 1 steps; terminal weight w_N and input weight r [1/m^2 of the cost's units]
-    > 0; lateral_width (w_min, w_max) [m] the bounds (default: the planner's clamp);
-    cop_limit c_max [m] >= 0 the pivot offsets' bound (0: landings only) and cop_weight r_c
-    > 0 their weight.
+    > 0; lateral_width (w_min, w_max) [m] the bounds of sigma_j (u_j - u_{j-1}) (default:
+    the planner's clamp; sagittal: -+ its max_step_length); cop_limit c_max [m] >= 0 the
+    pivot offsets' bound (0: landings only) and cop_weight r_c > 0 their weight; plane 1
+    (lateral, y) or 0 (sagittal, x).
     """
 
     def __init__(
@@ -76,11 +82,17 @@ class LateralPlacement:
         lateral_width: tuple[float, float] | None = None,
         cop_limit: float = 0.0,
         cop_weight: float = 1.0,
+        plane: int = 1,
     ):
+        if plane not in (0, 1):
+            raise ValueError(f"plane must be 0 (sagittal, x) or 1 (lateral, y), got {plane!r}")
         if lateral_width is None:
-            lateral_width = planner.lateral_width
+            if plane == 1:
+                lateral_width = planner.lateral_width
+            elif planner.max_step_length is not None:
+                lateral_width = (-planner.max_step_length, planner.max_step_length)
         if lateral_width is None:
-            raise ValueError("lateral_width (the reach's lateral bounds) is needed")
+            raise ValueError("lateral_width (the reach's bounds on each step) is needed")
         lo, hi = (float(w) for w in lateral_width)
         if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
             raise ValueError(f"lateral_width must be (w_min, w_max), w_min <= w_max, got "
@@ -95,7 +107,7 @@ class LateralPlacement:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         if not (math.isfinite(cop_limit) and cop_limit >= 0.0):
             raise ValueError(f"cop_limit must be finite and >= 0, got {cop_limit!r}")
-        self.planner, self.horizon = planner, N
+        self.planner, self.horizon, self.plane = planner, N, plane
         self.lateral_width = (lo, hi)
         self.cop_limit = float(cop_limit)
         M = N if cop_limit > 0.0 else 0  # pivot offsets c_0..c_{M-1}
@@ -105,6 +117,8 @@ class LateralPlacement:
         S = np.diag([1.0, 1.0 / planner.omega**2, 1.0])
         # e_j = Phi_j e_0 + Gam_j z (j = 1..N), z = [delta; c]
         self._Phi = np.stack([np.linalg.matrix_power(A, j) for j in range(1, N + 1)])
+        # a constant step disturbance w adds Psi_j w, Psi_j = sum_{m<j} A^m, to e_j
+        self._Psi = np.cumsum(np.stack([np.eye(3)] + list(self._Phi[:-1])), axis=0)
         self._Gam = np.zeros((N, 3, n))
         for j in range(N):
             for i in range(j + 1):
@@ -128,22 +142,28 @@ class LateralPlacement:
         self._z = np.zeros(n)
         self._lam = np.zeros(2 * n)
 
-    def solve(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
-        """Return (u_0 [m] (W), c_0 [m]): the lateral landing point of step k's swing foot and
-        the offset of step k's pivot from the stance sole's centre (0 without cop_limit).
+    def solve(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0, w=None):
+        """Return (u_0 [m] (W), c_0 [m]): the landing point of step k's swing foot and the
+        offset of step k's pivot from the stance sole's centre (0 without cop_limit), in the
+        plane's coordinate (y lateral, x sagittal).
 
         p_cy [m], v_cy [m/s] the COM and p_gy [m] the stance foot at the step's start; the
-        command is shifted laterally by shift_y [m] (the step adjustments so far).
+        command is shifted by shift_y [m] (the step adjustments so far); w (3,) a constant
+        step disturbance of Eq 38 in the predictions (None: zero).
         """
         planner, N, M = self.planner, self._N, self._M
-        cmd = np.stack([planner.command(k + j)[1] for j in range(N + 1)])  # (N+1, 3), y rows
-        e0 = np.array([p_cy - shift_y, v_cy, p_gy - shift_y]) - cmd[0]
+        rows = np.stack([planner.command(k + j)[self.plane] for j in range(N + 1)])
+        e0 = np.array([p_cy - shift_y, v_cy, p_gy - shift_y]) - rows[0]
         c = np.zeros(N + M)
         for j in range(N):
-            c -= 2.0 * self._Gam[j].T @ self._WS[j] @ (self._Phi[j] @ e0)
-        u_cmd = cmd[1:, 2] + shift_y  # commanded landings of steps k+1..k+N, W
+            e_j = self._Phi[j] @ e0 if w is None else self._Phi[j] @ e0 + self._Psi[j] @ w
+            c -= 2.0 * self._Gam[j].T @ self._WS[j] @ e_j
+        u_cmd = rows[1:, 2] + shift_y  # commanded landings of steps k+1..k+N, W
         base = np.diff(np.r_[p_gy, u_cmd])  # commanded step j from the actual stance
-        sigma = np.array([planner.gait.support_sign(k + 1 + j) for j in range(N)], float)
+        if self.plane == 1:
+            sigma = np.array([planner.gait.support_sign(k + 1 + j) for j in range(N)], float)
+        else:
+            sigma = np.ones(N)
         lo, hi = self.lateral_width
         SD = np.hstack([sigma[:, None] * self._D, np.zeros((N, M))])
         A = np.vstack([SD, -SD, self._box])
@@ -151,11 +171,11 @@ class LateralPlacement:
         code = solve_qp(self._Q, c, A, b, self._guess, self._z, self._lam)
         if code == NEED_SOLVER:
             raise RuntimeError(
-                f"LateralPlacement: the step {k} placement QP was not certified (e0 = {e0})"
+                f"StepPlacement: the step {k} placement QP was not certified (e0 = {e0})"
             )
         return float(u_cmd[0] + self._z[0]), float(self._z[N]) if M else 0.0
 
     def landing(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
-        """Return the lateral landing point y [m] (W) of the swing foot of step k: u_0 of (1)
-        (`solve`'s first value)."""
+        """Return the landing point [m] (W, the plane's coordinate) of the swing foot of step
+        k: u_0 of (1) (`solve`'s first value)."""
         return self.solve(k, p_cy, v_cy, p_gy, shift_y)[0]

@@ -58,7 +58,7 @@ from biped_drake.control.step_adjust import (
     capture_point,
     landing_error,
 )
-from biped_drake.control.step_mpc import LateralPlacement
+from biped_drake.control.step_mpc import StepPlacement
 from biped_drake.control.swing import swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
@@ -208,6 +208,8 @@ class FootstepPlanner(LeafSystem):
         if ph.step > 0 and self.disturbance_gain > 0.0 and not pushed:
             x3_prev = old[PLAN_X3].reshape(2, 3)
             pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
+            # the ending step's pivot offset (the ankle strategy) is not a disturbance
+            pred += np.outer(old[PLAN_COP], self.planner.A[:, 2])
             x3_now = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1)
             w_hat[0] += self.disturbance_gain * ((x3_now - pred)[0] - w_hat[0])
         offset = self.planner.compensation(w_hat)
@@ -220,6 +222,11 @@ class FootstepPlanner(LeafSystem):
             placement = self.adjustment.placement
             if placement is not None:  # laterally: the placement QP over a few steps
                 land[1], cop[1] = placement.solve(ph.step, p_c[1], v_c[1], p_st[1], shift[1])
+            sagittal = self.adjustment.sagittal
+            if sagittal is not None:  # and in x, with the disturbance estimate predicted
+                land[0], cop[0] = sagittal.solve(
+                    ph.step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0]
+                )
         plan = np.zeros(PLAN_SIZE)
         plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
         plan[PLAN_U] = land
@@ -285,7 +292,8 @@ class StepAdjustment:
     limits: StepLimits
     control_ticks: int
     deadband: float = 0.001  # [m] capture-point errors at touchdown left to the DIPM
-    placement: LateralPlacement | None = None  # lateral landings at step starts (None: Eq 39)
+    placement: StepPlacement | None = None  # lateral landings at step starts (None: Eq 39)
+    sagittal: StepPlacement | None = None  # sagittal landings at step starts (None: Eq 39)
 
 
 class _UpperLayer(LeafSystem):

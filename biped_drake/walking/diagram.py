@@ -24,7 +24,7 @@ from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.posture import PostureGains
 from biped_drake.control.step_adjust import StepLimits
-from biped_drake.control.step_mpc import LateralPlacement
+from biped_drake.control.step_mpc import StepPlacement
 from biped_drake.model.robot import RobotModel
 from biped_drake.sim.disturbances import PushSource
 from biped_drake.sim.verify import DynamicsVerifier
@@ -112,11 +112,23 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
                 "gait.cop_offset",
                 f"{g.cop_offset:g} m puts the pivot outside the sole (half width {half:g} m)",
             )
-        placement = LateralPlacement(
+        placement = StepPlacement(
             planner, g.lateral_horizon, lateral_width=lateral, cop_limit=g.cop_offset
         )
+    sagittal = None
+    if g.lateral_horizon and g.sagittal_cop_offset > 0.0:
+        half = min(leg.foot.half_length for leg in setup.legs.values())
+        if g.sagittal_cop_offset >= half:
+            raise ConfigError(
+                "gait.sagittal_cop_offset",
+                f"{g.sagittal_cop_offset:g} m puts the pivot outside the sole (half length "
+                f"{half:g} m)",
+            )
+        sagittal = StepPlacement(
+            planner, g.lateral_horizon, cop_limit=g.sagittal_cop_offset, plane=0
+        )
     return StepAdjustment(
-        setup.reference, limits, config.control_ticks, g.adjust_deadband, placement
+        setup.reference, limits, config.control_ticks, g.adjust_deadband, placement, sagittal
     )
 
 
