@@ -59,6 +59,13 @@ def build_parser() -> ScriptParser:
     return p
 
 
+def _at(row: dict) -> str:
+    """Return " T s", the end time of a walk that did not complete ("" when the row has none:
+    a run whose task raised, its reason in results.csv)."""
+    end = row.get("end_time")
+    return "" if end is None else f" {float(end):.1f} s"
+
+
 def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
     """Save terrain_sweep.png: per family the speed ratio of each terrain, colored pass/fail."""
     from matplotlib.figure import Figure
@@ -78,7 +85,7 @@ def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
         ax.bar(range(len(mine)), ratio, color=colors)
         for i, r in enumerate(mine):
             if r["outcome"] != "completed":
-                ax.text(i, 0.05, f"{r['outcome']}\n{r['end_time']:.1f} s", ha="center",
+                ax.text(i, 0.05, f"{r['outcome']}{_at(r)}".replace(" ", "\n", 1), ha="center",
                         fontsize="x-small", color="tab:red")  # fmt: skip
         ax.axhline(SPEED_RATIO, color="k", lw=0.8, ls="--")
         ax.set_xticks(range(len(mine)), labels, fontsize="small")
@@ -111,7 +118,7 @@ def main(argv=None) -> int:
     for r in rows:
         zmp = r.get("zmp_margin_min")
         speed = r.get("mean_speed")
-        end = "" if r["outcome"] == "completed" else f" {r['end_time']:.1f} s"
+        end = "" if r["outcome"] == "completed" else _at(r)
         print(
             f"{r['terrain']:22s} {'pass' if passed(r, v) else 'FAIL':>7s} "
             f"{r['outcome'] + end:>12s} {'-' if speed is None else f'{speed:.3f}':>7s} "
