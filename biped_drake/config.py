@@ -151,6 +151,17 @@ class GaitConfig:
     sagittal_cop_offset: float = 0.0
     # the shoulders swing to cancel the legs' yaw momentum (control.arm_swing; paper ref. [17])
     arm_swing: bool = False
+    # when a swing ends: "time" (the paper's: at its nominal tick) or "contact" (when the
+    # swing sole carries touchdown_force, from the swing phase earliest_touchdown on; late,
+    # the foot goes on down at up to extension_speed for at most max_swing_extension)
+    touchdown: str = "time"
+    touchdown_force: float = 30.0  # [N]
+    earliest_touchdown: float = 0.5  # swing phase m in (0, 1]
+    max_swing_extension: float = 0.2  # [s]
+    extension_speed: float = 0.3  # [m/s]
+    # [m] a contact ends the swing early only while its reference is this high above the
+    # landing point (the ground higher than expected); later ones wait for the nominal tick
+    early_touchdown_height: float = 0.005
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -204,6 +215,12 @@ class GaitConfig:
         _in_range(p + "sagittal_cop_offset", self.sagittal_cop_offset, 0.0, 0.08, unit="m")
         if not isinstance(self.arm_swing, bool):
             raise ConfigError(p + "arm_swing", f"must be true or false, got {self.arm_swing!r}")
+        _choice(p + "touchdown", self.touchdown, ("time", "contact"))
+        _in_range(p + "touchdown_force", self.touchdown_force, 0.0, 1000.0, lo_open=True, unit="N")
+        _in_range(p + "earliest_touchdown", self.earliest_touchdown, 0.0, 1.0, lo_open=True)
+        _in_range(p + "max_swing_extension", self.max_swing_extension, 0.0, 1.0, unit="s")
+        _in_range(p + "extension_speed", self.extension_speed, 0.0, 2.0, unit="m/s")
+        _in_range(p + "early_touchdown_height", self.early_touchdown_height, 0.0, 0.2, unit="m")
 
 
 @dataclass

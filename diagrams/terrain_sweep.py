@@ -2,7 +2,7 @@
 """Blind walks over ground the controller does not know: pass/fail and margin per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
-        [--adaptation] [--arm-swing] [--workers N | --scheduler ADDRESS]
+        [--adaptation] [--arm-swing] [--touchdown contact] [--workers N | --scheduler ADDRESS]
         [--out results/terrain_sweep]
 
 The default walk (0.25 m/s) over each terrain of the families (every feature starts at x =
@@ -13,7 +13,8 @@ of +-0.5 to +-2 cm over 0.2 m squares. The controller is blind (it assumes flat 
 at least 80 % of the command; its margins: that speed ratio and the minimum ZMP margin. One
 Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar per terrain,
 by family) in --out and prints the table. --adaptation: the step adjustment on
-(`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`). Exit status 0 (whatever
+(`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`), --touchdown contact the
+swing ended by the sole's contact (`gait.touchdown`). Exit status 0 (whatever
 passed), 2 bad arguments (or an --out folder that holds another sweep's runs), 130
 interrupted.
 """
@@ -52,11 +53,22 @@ def build_parser() -> ScriptParser:
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     p.add_argument("--arm-swing", action="store_true", help="arm swing on (gait.arm_swing)")
     p.add_argument(
+        "--touchdown", choices=("time", "contact"), default="time",
+        help="when a swing ends (gait.touchdown; time)",
+    )  # fmt: skip
+    p.add_argument(
         "--families", nargs="+", choices=list(FAMILIES), default=list(FAMILIES),
         help="terrain families (all)",
     )  # fmt: skip
     add_sweep_arguments(p, default_out="results/terrain_sweep")
     return p
+
+
+def _at(row: dict) -> str:
+    """Return " T s", the end time of a walk that did not complete ("" when the row has none:
+    a run whose task raised, its reason in results.csv)."""
+    end = row.get("end_time")
+    return "" if end is None else f" {float(end):.1f} s"
 
 
 def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
@@ -78,7 +90,7 @@ def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
         ax.bar(range(len(mine)), ratio, color=colors)
         for i, r in enumerate(mine):
             if r["outcome"] != "completed":
-                ax.text(i, 0.05, f"{r['outcome']}\n{r['end_time']:.1f} s", ha="center",
+                ax.text(i, 0.05, f"{r['outcome']}{_at(r)}".replace(" ", "\n", 1), ha="center",
                         fontsize="x-small", color="tab:red")  # fmt: skip
         ax.axhline(SPEED_RATIO, color="k", lw=0.8, ls="--")
         ax.set_xticks(range(len(mine)), labels, fontsize="small")
@@ -101,7 +113,9 @@ def main(argv=None) -> int:
     specs = [s for fam in args.families for s in FAMILIES[fam]]
     runs = [
         {"plant": args.plant, "duration": args.duration, "terrain": s,
-         "gait.adaptation": args.adaptation} | ({"gait.arm_swing": True} if args.arm_swing else {})
+         "gait.adaptation": args.adaptation}
+        | ({"gait.arm_swing": True} if args.arm_swing else {})
+        | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})
         for s in specs
     ]  # fmt: skip
     with setup_errors_exit(parser.prog):
@@ -111,7 +125,7 @@ def main(argv=None) -> int:
     for r in rows:
         zmp = r.get("zmp_margin_min")
         speed = r.get("mean_speed")
-        end = "" if r["outcome"] == "completed" else f" {r['end_time']:.1f} s"
+        end = "" if r["outcome"] == "completed" else _at(r)
         print(
             f"{r['terrain']:22s} {'pass' if passed(r, v) else 'FAIL':>7s} "
             f"{r['outcome'] + end:>12s} {'-' if speed is None else f'{speed:.3f}':>7s} "

@@ -533,3 +533,17 @@ def test_push_map_and_terrain_sweep_pass_the_arm_swing_to_the_walks(monkeypatch)
     assert push_map.build_parser().parse_args(["--arm-swing"]).arm_swing
     terrain_sweep = _script_module("terrain_sweep", monkeypatch)
     assert terrain_sweep.build_parser().parse_args(["--arm-swing"]).arm_swing
+
+
+def test_terrain_sweep_tables_a_run_whose_task_raised(monkeypatch, tmp_path):
+    """A terrain row whose walk task raised (a 'stopped' row with a reason and no end time)
+    is drawn and tabled without its time, not a KeyError."""
+    terrain_sweep = _script_module("terrain_sweep", monkeypatch)
+    rows = [
+        {"terrain": "step:0.02", "outcome": "stopped", "reason": "FileNotFoundError: x"},
+        {"terrain": "step:-0.02", "outcome": "fell", "end_time": 4.25, "reason": "tilt"},
+        {"terrain": "slope:2", "outcome": "completed", "end_time": 10.0, "mean_speed": 0.25},
+    ]
+    assert terrain_sweep._at(rows[0]) == "" and terrain_sweep._at(rows[1]) == " 4.2 s"
+    out = terrain_sweep.plot(rows, 0.25, tmp_path / "t.png", "impulse")
+    assert Path(out).stat().st_size > 0

@@ -17,6 +17,7 @@ from biped_drake.control.plan import (
     PLAN_P_SWING0,
     PLAN_SIZE,
     PLAN_STANCE,
+    PLAN_START,
     PLAN_STEP,
 )
 from biped_drake.control.reference import WalkingReference
@@ -88,7 +89,7 @@ def test_posture_target_matches_lipm_state(setup):
     s = setup.schedule
     for k in range(4):
         plan = rng.normal(size=PLAN_SIZE) * 0.1
-        plan[PLAN_STEP] = k
+        plan[PLAN_STEP], plan[PLAN_START] = k, s.step_start_tick(k)
         t = (s.step_start_tick(k) + rng.integers(0, s.step_ticks)) * s.time_step
         p, v, a = ref.posture_target(t, plan)
         com0 = plan[PLAN_COM0]

@@ -3,13 +3,14 @@
 The FootstepPlanner (walking/controllers) writes one plan per step, at its touchdown (with
 step adjustment, `control.step_adjust`, it moves the landing point until the next one); the
 posture and leg controllers and the Meshcat markers read it. All positions in W [m].
+`StepClock`: the gait phase read from the plan's step start (touchdown by contact).
 
-Imports: biped_drake.gait (support codes).
+Imports: biped_drake.gait (support codes, the schedule).
 """
 
 from __future__ import annotations
 
-from biped_drake.gait import LEFT, RIGHT
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule
 
 __all__ = [
     "PLAN_COM0",
@@ -20,11 +21,13 @@ __all__ = [
     "PLAN_P_SWING0",
     "PLAN_SHIFT",
     "PLAN_SIZE",
+    "PLAN_START",
     "PLAN_STANCE",
     "PLAN_STEP",
     "PLAN_U",
     "PLAN_W_HAT",
     "PLAN_X3",
+    "StepClock",
     "other",
 ]
 
@@ -43,9 +46,48 @@ PLAN_LAND_RATE = slice(33, 35)  # the landing point's velocity (x, y) [m/s], W: 
 PLAN_COP = slice(35, 37)  # offset (x, y) [m] of the step's pendulum pivot, the centre of
 #   pressure the posture target swings about, from the stance sole's centre (the placement
 #   QP's ankle strategy, `control.step_mpc`; zero without it)
-PLAN_SIZE = 37
+PLAN_START = 37  # the current step's first tick (its touchdown; `StepClock` reads it)
+PLAN_SIZE = 38
 
 
 def other(side: int) -> int:
     """Return the other foot."""
     return LEFT if side == RIGHT else RIGHT
+
+
+class StepClock:
+    """Gait phase from the plan's step start tick: touchdown by contact (extension).
+
+    With `gait.touchdown: contact` the footstep planner starts step k+1 when the swing foot
+    lands (its sole's normal force), not at a fixed tick, and writes the start tick into the
+    plan (PLAN_START). Step k then has n_ds ticks of double support from its
+    start, then single support on its stance foot, the swing phase m rising over the
+    nominal swing's ticks and held at 1 after it (a late touchdown: the swing foot goes on
+    down, `late`) until the planner starts the next step. Before step 0: double support.
+    """
+
+    def __init__(self, schedule: GaitSchedule):
+        self.time_step = schedule.time_step
+        self.step_ticks = schedule.step_ticks
+        self.ds_ticks = schedule.ds_ticks
+        self.swing_ticks = schedule.step_ticks - schedule.ds_ticks
+
+    def local(self, plan, n: int) -> int:
+        """Return the ticks since the current step's start at tick n (< 0 before walking)."""
+        return -1 if plan[PLAN_STEP] < 0 else n - int(plan[PLAN_START])
+
+    def support(self, plan, n: int) -> int:
+        """Return the support code (DOUBLE, RIGHT, LEFT) at tick n under this plan."""
+        local = self.local(plan, n)
+        return DOUBLE if local < self.ds_ticks else int(plan[PLAN_STANCE])
+
+    def swing_phase(self, plan, n: int) -> float:
+        """Return m in [0, 1] of the swing at tick n (1 when late), or -1 in double support."""
+        local = self.local(plan, n)
+        if local < self.ds_ticks:
+            return -1.0
+        return min((local - self.ds_ticks) / self.swing_ticks, 1.0)
+
+    def late(self, plan, n: int) -> float:
+        """Return the time [s] the swing has gone on past its nominal end at tick n (>= 0)."""
+        return max(self.local(plan, n) - self.step_ticks, 0) * self.time_step

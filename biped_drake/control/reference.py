@@ -15,7 +15,14 @@ from __future__ import annotations
 import numpy as np
 
 from biped_drake.control import dipm
-from biped_drake.control.plan import PLAN_COM0, PLAN_COP, PLAN_P_STANCE, PLAN_STEP
+from biped_drake.control.plan import (
+    PLAN_COM0,
+    PLAN_COP,
+    PLAN_P_STANCE,
+    PLAN_P_SWING0,
+    PLAN_START,
+    PLAN_STEP,
+)
 from biped_drake.gait import GaitSchedule, quintic
 
 __all__ = ["WalkingReference"]
@@ -24,10 +31,20 @@ __all__ = ["WalkingReference"]
 class WalkingReference:
     """COM references: the commanded gait (p^cmd) and the posture target within each step."""
 
-    def __init__(self, gait: dipm.PeriodicGait, schedule: GaitSchedule, p_WCm0, z_c: float):
+    def __init__(
+        self,
+        gait: dipm.PeriodicGait,
+        schedule: GaitSchedule,
+        p_WCm0,
+        z_c: float,
+        follow_ground: bool = False,
+    ):
         self.gait = gait
         self.schedule = schedule
         self.z_c = float(z_c)
+        # With touchdown by contact: the COM height z_c above the ground the feet stand on,
+        # blended over each step from the previous stance sole's height to the new one.
+        self.follow_ground = bool(follow_ground)
         self.p0 = np.asarray(p_WCm0, dtype=float)[:2].copy()
         self.t0 = schedule.start_time
         # The initial movement joins the gait orbit in the middle of step -1 (the COM then
@@ -89,7 +106,7 @@ class WalkingReference:
                 p, v, a = self._command_ticks[n].copy()
                 return p, v, a
             return self.command(t)
-        tau = t - self.schedule.step_start_tick(k) * self.schedule.time_step
+        tau = t - plan[PLAN_START] * self.schedule.time_step  # since the step's touchdown
         # The LIPM from the touchdown COM state about the stance foot (Eq 37, continuous),
         # its pivot moved by the plan's CoP offset (the ankle strategy; zero without it).
         xy, vxy, axy = dipm.lipm_closed_form(
@@ -99,4 +116,12 @@ class WalkingReference:
         p, v, a = np.zeros(3), np.zeros(3), np.zeros(3)
         p[:2], v[:2], a[:2] = xy, vxy, axy
         p[2] = self.z_c
+        if self.follow_ground:
+            z0, z1 = plan[PLAN_P_SWING0][2], plan[PLAN_P_STANCE][2]
+            T = self.schedule.step_period
+            r = min(max(tau / T, 0.0), 1.0)
+            inside = 0.0 < r < 1.0
+            p[2] += z0 + (z1 - z0) * r * r * (3.0 - 2.0 * r)  # smoothstep
+            v[2] = (z1 - z0) * 6.0 * r * (1.0 - r) / T if inside else 0.0
+            a[2] = (z1 - z0) * 6.0 * (1.0 - 2.0 * r) / T**2 if inside else 0.0
         return p, v, a

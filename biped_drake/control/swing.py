@@ -116,3 +116,16 @@ def swing_acceleration(p_start, p_end, height: float, m, duration: float) -> np.
     """Return the world swing-foot acceleration [m/s^2] (3,) at phase m = t / duration [s]."""
     out, shape = _swing(p_start, p_end, height, m, duration)
     return out[:, 2].reshape(shape + (3,))
+
+
+EXTENSION_RISE = 0.02  # [s] time constant of the extension's start (its speed from 0)
+
+
+def swing_extension(late: float, speed: float) -> tuple[float, float]:
+    """Return (depth [m], rate [m/s]) of the swing foot below its landing point `late` s
+    after the swing's nominal end (touchdown by contact, the ground lower than expected):
+    d = speed tau^2 / (tau + tau_r), starting at rest (d = d' = 0 at tau = 0) and tending to
+    `speed` [m/s] (tau_r = EXTENSION_RISE)."""
+    tau = max(float(late), 0.0)
+    r = EXTENSION_RISE
+    return speed * tau * tau / (tau + r), speed * tau * (tau + 2.0 * r) / (tau + r) ** 2

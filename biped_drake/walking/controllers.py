@@ -44,10 +44,12 @@ from biped_drake.control.plan import (
     PLAN_SHIFT,
     PLAN_SIZE,
     PLAN_STANCE,
+    PLAN_START,
     PLAN_STEP,
     PLAN_U,
     PLAN_W_HAT,
     PLAN_X3,
+    StepClock,
     other,
 )
 from biped_drake.control.posture import PostureGains, posture_feedback
@@ -59,7 +61,7 @@ from biped_drake.control.step_adjust import (
     landing_error,
 )
 from biped_drake.control.step_mpc import StepPlacement
-from biped_drake.control.swing import swing_reference
+from biped_drake.control.swing import swing_extension, swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
 from biped_drake.model import dynamics
@@ -137,21 +139,35 @@ class FootstepPlanner(LeafSystem):
         ground_height: float = 0.0,
         disturbance_gain: float = 0.0,
         adjustment: StepAdjustment | None = None,
+        touchdown: Touchdown | None = None,
     ):
         super().__init__()
         if not 0.0 <= disturbance_gain < 1.0:
             raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
         self.disturbance_gain = float(disturbance_gain)
         self.robot, self.legs, self.schedule, self.planner = robot, legs, schedule, planner
-        self.adjustment = adjustment
+        self.adjustment, self.touchdown = adjustment, touchdown
         self.rs = RobotState(robot)
         self.ground_height = float(ground_height)
         self.state_port = self.DeclareVectorInputPort(
             "state", robot.num_positions + robot.num_velocities
         )
         self._plan = self.DeclareDiscreteState(BasicVector(np.asarray(initial_plan, float)))
-        ticks = TickPhases(schedule)
+        self.DeclareStateOutputPort("plan", self._plan)
+        self.num_decisions = 0
+        self.num_adjustments = 0  # control periods whose landing point moved
+        self.num_early = self.num_late = 0  # steps started before / after their nominal tick
+        self._ticks = ticks = TickPhases(schedule)
         h = schedule.time_step
+        if touchdown is not None:  # every tick: the swing foot's force ends the swing
+            self.wrench_port = self.DeclareVectorInputPort("foot_wrenches", 6 * len(robot.feet))
+            # [touched, held]: 1 once the swing sole has carried the touchdown force in the
+            # swing's final descent (it may bounce off again before the nominal tick: the
+            # touchdown has happened); the ticks it has been loaded in a row
+            self._touched = self.DeclareDiscreteState(2)
+            self._fz = {side: 6 * robot.feet.index(legs[side].foot) + 2 for side in legs}
+            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_contact)
+            return
         if ticks.binary_exact():  # only the ticks before step starts (exact event times)
             for period, offset in ticks.step_events():
                 self.DeclarePeriodicDiscreteUpdateEvent(period * h, offset * h, self._update)
@@ -159,10 +175,6 @@ class FootstepPlanner(LeafSystem):
             self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
         if adjustment is not None:
             self.DeclarePeriodicDiscreteUpdateEvent(adjustment.control_ticks * h, 0.0, self._adjust)
-        self.DeclareStateOutputPort("plan", self._plan)
-        self.num_decisions = 0
-        self.num_adjustments = 0  # control periods whose landing point moved
-        self._ticks = TickPhases(schedule)
 
     def _com_state(self, x, v):
         kin = self.robot.kinematics(x)
@@ -177,35 +189,87 @@ class FootstepPlanner(LeafSystem):
         if not ticks.step_start(n + 1):
             return
         ph = self.schedule.phase(n + 1)
+        self._decide(context, discrete_state, n, ph.step, ph.stance)
+
+    def _on_tick_contact(self, context, discrete_state):
+        """Touchdown by contact (every tick): start step k + 1 at tick n + 1 when the swing
+        foot carries more than the touchdown force after the earliest swing phase (early
+        or on time), or else at the latest extension of the swing past its nominal end
+        (late); otherwise the step adjustment's control period."""
+        td, h = self.touchdown, self.schedule.time_step
+        n = int(round(context.get_time() / h))
+        old = context.get_discrete_state(0).get_value()
+        k = int(old[PLAN_STEP])
+        if k < 0:
+            if n + 1 == self.schedule.start_ticks:
+                self._decide(context, discrete_state, n, 0, self.schedule.stance_of(0))
+            return
+        local = n + 1 - int(old[PLAN_START])
+        n_T = self.schedule.step_ticks
+        if local >= td.earliest_ticks:
+            swing = other(int(old[PLAN_STANCE]))
+            touched, held = context.get_discrete_state(self._touched).get_value()
+            loaded = self.wrench_port.Eval(context)[self._fz[swing]] > td.force
+            held = held + 1.0 if loaded else 0.0  # ticks the sole has been loaded in a row
+            high = False  # the swing reference still above the final descent
+            if local < n_T:
+                m = (local - self.schedule.ds_ticks) / (n_T - self.schedule.ds_ticks)
+                z = swing_reference(
+                    old[PLAN_P_SWING0], old[PLAN_P_LAND], td.swing_height, m,
+                    self.schedule.swing_duration,
+                )[0][2]  # fmt: skip
+                high = z - old[PLAN_P_LAND][2] > td.early_height
+            touched = touched or (loaded and not high)  # a touch in the final descent
+            discrete_state.get_mutable_vector(self._touched).SetFromVector([touched, held])
+            if high:  # early: the sole loaded for a while (not a scuff) with the foot up
+                landed = held >= td.confirm_ticks
+            else:  # on time (a touch in the final descent, maybe bounced off) or late
+                landed = bool(touched) and local >= n_T
+            if landed or local >= n_T + td.max_late_ticks:
+                self.num_early += local < n_T
+                self.num_late += local > n_T
+                self._decide(context, discrete_state, n, k + 1, self.schedule.stance_of(k + 1))
+                discrete_state.get_mutable_vector(self._touched).SetFromVector([0.0, 0.0])
+                return
+        if self.adjustment is not None and n % self.adjustment.control_ticks == 0:
+            self._adjust(context, discrete_state)
+
+    def _decide(self, context, discrete_state, n: int, step: int, stance: int) -> None:
+        """Start step `step` (stance foot `stance`) at tick n + 1: its plan (Eq 39 / the
+        placement QPs) from the state at tick n."""
+        contact = self.touchdown is not None
         h = self.schedule.time_step
         x, v = self.rs.split(self.state_port.Eval(context))
         kin, p_c, v_c = self._com_state(x, v)
         # Predict the touchdown tick with the pendulum of the ending step (its pivot is the
         # previous stance foot; before step 0, the foot the initial movement swings over).
         old = context.get_discrete_state(0).get_value()
-        pivot = old[PLAN_P_STANCE][:2] + old[PLAN_COP] if ph.step > 0 else old[PLAN_P_SWING0][:2]
+        pivot = old[PLAN_P_STANCE][:2] + old[PLAN_COP] if step > 0 else old[PLAN_P_SWING0][:2]
         a_c = np.zeros(3)
         a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
         p_c = p_c + h * v_c + 0.5 * h * h * a_c
         v_c = v_c + h * a_c
-        stance = ph.stance
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
         p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
-        p_st[2] = p_sw[2] = self.ground_height
+        if not contact:  # the paper's: the ground is at ground_height
+            p_st[2] = p_sw[2] = self.ground_height
+        # else the soles where they are: the next landing expected at the stance's height
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
         u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
         adjusted, cop = np.zeros(2), np.zeros(2)
-        if self.adjustment is not None and ph.step > 0:
+        if self.adjustment is not None and step > 0:
             adjusted = old[PLAN_P_LAND][:2] - old[PLAN_U]
             u_prev, shift = old[PLAN_P_LAND][:2], shift + adjusted
         # Disturbance estimate (extension, gain 0 = the paper's DIPM): the residual of Eq 38's
         # one-step prediction from the previous touchdown, low-pass filtered; sagittal plane
         # only (the lateral residual alternates with the support side). A step the
         # adjustment moved by more than PUSHED_STEP answered a push, not a constant
-        # disturbance: it is left out.
+        # disturbance: it is left out, as is a step that ended off its nominal tick (touchdown
+        # by contact: Eq 38's period did not hold).
         w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
         pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
-        if ph.step > 0 and self.disturbance_gain > 0.0 and not pushed:
+        on_time = n + 1 - int(old[PLAN_START]) == self.schedule.step_ticks
+        if step > 0 and self.disturbance_gain > 0.0 and not pushed and on_time:
             x3_prev = old[PLAN_X3].reshape(2, 3)
             pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
             # the ending step's pivot offset (the ankle strategy) is not a disturbance
@@ -214,29 +278,28 @@ class FootstepPlanner(LeafSystem):
             w_hat[0] += self.disturbance_gain * ((x3_now - pred)[0] - w_hat[0])
         offset = self.planner.compensation(w_hat)
         if self.adjustment is None:
-            land = self.planner.next_landing(ph.step, p_c[:2], v_c[:2], p_st[:2], offset)
+            land = self.planner.next_landing(step, p_c[:2], v_c[:2], p_st[:2], offset)
         else:  # Eq 39 in the command shifted by the adjustments so far
             land = shift + self.planner.next_landing(
-                ph.step, p_c[:2] - shift, v_c[:2], p_st[:2] - shift, offset
+                step, p_c[:2] - shift, v_c[:2], p_st[:2] - shift, offset
             )
             placement = self.adjustment.placement
             if placement is not None:  # laterally: the placement QP over a few steps
-                land[1], cop[1] = placement.solve(ph.step, p_c[1], v_c[1], p_st[1], shift[1])
+                land[1], cop[1] = placement.solve(step, p_c[1], v_c[1], p_st[1], shift[1])
             sagittal = self.adjustment.sagittal
             if sagittal is not None:  # and in x, with the disturbance estimate predicted
-                land[0], cop[0] = sagittal.solve(
-                    ph.step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0]
-                )
+                land[0], cop[0] = sagittal.solve(step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0])
         plan = np.zeros(PLAN_SIZE)
         plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
         plan[PLAN_U] = land
         plan[PLAN_W_HAT] = w_hat.ravel()
         plan[PLAN_SHIFT] = shift
-        plan[PLAN_STEP], plan[PLAN_STANCE] = ph.step, stance
+        plan[PLAN_STEP], plan[PLAN_STANCE] = step, stance
         plan[PLAN_P_STANCE], plan[PLAN_P_SWING0] = p_st, p_sw
-        plan[PLAN_P_LAND] = [land[0], land[1], self.ground_height]
+        plan[PLAN_P_LAND] = [land[0], land[1], p_st[2] if contact else self.ground_height]
         plan[PLAN_COM0] = np.r_[p_c, v_c]
         plan[PLAN_COP] = cop
+        plan[PLAN_START] = n + 1
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_decisions += 1
 
@@ -249,11 +312,15 @@ class FootstepPlanner(LeafSystem):
         n = int(round(context.get_time() / h))
         old = context.get_discrete_state(0).get_value()
         k = int(old[PLAN_STEP])
-        if k < 0 or ticks.step_start(n + 1):
+        if k < 0 or (self.touchdown is None and ticks.step_start(n + 1)):
             return  # before walking, or the step decision's tick (`_update` acts)
         t = (n + 1) * h  # the landing point in force from tick n + 1 on
-        tau = self.schedule.step_start_tick(k + 1) * h - t
-        if tau <= 0.0:
+        tau = (old[PLAN_START] + self.schedule.step_ticks) * h - t  # to the nominal touchdown
+        if tau <= 0.0:  # a late touchdown (by contact): the landing point stays, at rest
+            if np.any(old[PLAN_LAND_RATE]):
+                plan = old.copy()
+                plan[PLAN_LAND_RATE] = 0.0
+                discrete_state.get_mutable_vector(0).SetFromVector(plan)
             return
         x, v = self.rs.split(self.state_port.Eval(context))
         _, p_c, v_c = self._com_state(x, v)
@@ -296,6 +363,26 @@ class StepAdjustment:
     sagittal: StepPlacement | None = None  # sagittal landings at step starts (None: Eq 39)
 
 
+@dataclass(frozen=True)
+class Touchdown:
+    """Touchdown by contact (`gait.touchdown: contact`): the swing ends when its sole carries
+    more than `force` [N], from `earliest_ticks` after the step's start (the swing phase
+    `gait.earliest_touchdown`) — before its nominal end only while the swing reference is
+    more than `early_height` above the landing point (ground higher than expected) and the
+    sole has been loaded for `confirm_ticks` ticks in a row (a scuff is not a landing; a
+    touch in the last millimetres of the descent waits for the nominal tick) — or at the
+    latest `max_late_ticks` past its nominal end, its foot going on down meanwhile at up to
+    `extension_speed` [m/s] (`control.swing.swing_extension`)."""
+
+    force: float
+    earliest_ticks: int
+    max_late_ticks: int
+    extension_speed: float
+    swing_height: float  # [m] the swing's peak height (Eq 44)
+    early_height: float  # [m] a contact counts as early while the swing reference is higher
+    confirm_ticks: int  # an early contact must load the sole this many ticks in a row
+
+
 class _UpperLayer(LeafSystem):
     """A controller LeafSystem whose `_update` runs on the ticks it is due (control ticks and
     the tick before each support change: `TickPhases.due`).
@@ -306,11 +393,18 @@ class _UpperLayer(LeafSystem):
     tick checks `due`.
     """
 
-    def _declare_ticks(self, schedule: GaitSchedule, control_ticks: int) -> None:
+    def _declare_ticks(
+        self, schedule: GaitSchedule, control_ticks: int, clock: StepClock | None = None
+    ) -> None:
         self.control_ticks = int(control_ticks)
         self._ticks = ticks = TickPhases(schedule)
+        self._clock = clock
         self._last_tick = -1  # the tick of the last update (two events may share a tick)
+        self._last_step = None  # touchdown by contact: the (step, start) last updated for
         h = schedule.time_step
+        if clock is not None:  # every tick: the support changes when the plan says
+            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_clock)
+            return
         if not ticks.binary_exact():
             self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick)
             return
@@ -321,6 +415,26 @@ class _UpperLayer(LeafSystem):
         ticks = self._ticks
         if ticks.due(int(round(context.get_time() / ticks.time_step)), self.control_ticks):
             self._update(context, discrete_state)
+
+    def _on_tick_clock(self, context, discrete_state):
+        """Touchdown by contact: due on control ticks, before a support change under the
+        current plan, and on the first tick of a new plan (a step the planner started)."""
+        n = int(round(context.get_time() / self._ticks.time_step))
+        plan = self.plan_port.Eval(context)
+        clock, step = self._clock, (plan[PLAN_STEP], plan[PLAN_START])
+        if (
+            n % self.control_ticks == 0
+            or clock.support(plan, n + 1) != clock.support(plan, n)
+            or step != self._last_step
+        ):
+            self._last_step = step
+            self._update(context, discrete_state)
+
+    def _support_next(self, plan, n: int) -> int:
+        """Return the support code at tick n + 1 (the schedule's, or the plan's clock)."""
+        if self._clock is None:
+            return self.schedule.phase(n + 1).support
+        return self._clock.support(plan, n + 1)
 
     def _on_due(self, context, discrete_state):
         n = int(round(context.get_time() / self._ticks.time_step))
@@ -343,6 +457,7 @@ class PostureController(_UpperLayer):
         inertia: np.ndarray,
         control_ticks: int = 1,
         gravity=(0.0, 0.0, -GRAVITY),
+        clock: StepClock | None = None,
     ):
         super().__init__()
         self.robot, self.legs, self.schedule, self.ref, self.qp = (
@@ -365,7 +480,7 @@ class PostureController(_UpperLayer):
         self._wrench = self.DeclareDiscreteState(BasicVector(w0))
         self._target = self.DeclareDiscreteState(BasicVector(np.zeros(9)))
         # Every tick; acts when due (control ticks and the ticks before a support change).
-        self._declare_ticks(schedule, control_ticks)
+        self._declare_ticks(schedule, control_ticks, clock)
         self.DeclareStateOutputPort("foot_wrench_ref", self._wrench)
         self.DeclareStateOutputPort("com_target", self._target)
         self._eye = np.eye(3)
@@ -373,10 +488,10 @@ class PostureController(_UpperLayer):
     def _update(self, context, discrete_state):
         """COM/attitude feedback (Eq 16) -> foot-wrench QP (Eqs 22-36) for tick n + 1."""
         n = self.schedule.tick(context.get_time())
-        ph = self.schedule.phase(n + 1)
         t1 = (n + 1) * self.schedule.time_step
         x, v = self.rs.split(self.state_port.Eval(context))
         plan = self.plan_port.Eval(context)
+        support = self._support_next(plan, n)
         robot = self.robot
         kin = robot.kinematics(x)
         p_c = dynamics.center_of_mass(robot.tree, kin)
@@ -389,8 +504,8 @@ class PostureController(_UpperLayer):
         )  # fmt: skip
         R_R, p_R = robot.foot_pose(kin, self.legs[RIGHT].foot)
         R_L, p_L = robot.foot_pose(kin, self.legs[LEFT].foot)
-        sup_R = ph.support in (DOUBLE, RIGHT)
-        sup_L = ph.support in (DOUBLE, LEFT)
+        sup_R = support in (DOUBLE, RIGHT)
+        sup_L = support in (DOUBLE, LEFT)
         f_A = self.qp.solve(u_star, p_R - p_c, p_L - p_c, sup_R, sup_L, R_R, R_L)
         discrete_state.get_mutable_vector(0).SetFromVector(f_A)
         discrete_state.get_mutable_vector(1).SetFromVector(np.concatenate([p_ref, v_ref, a_ref]))
@@ -416,6 +531,8 @@ class LegController(_UpperLayer):
         control_ticks: int = 1,
         gravity=(0.0, 0.0, -GRAVITY),
         arm_swing: ArmSwing | None = None,
+        clock: StepClock | None = None,
+        extension_speed: float = 0.0,
     ):
         super().__init__()
         self.robot, self.legs, self.schedule = robot, legs, schedule
@@ -440,7 +557,8 @@ class LegController(_UpperLayer):
             BasicVector(np.r_[theta_rest, np.zeros(2 * self.N), 0.0])
         )
         # Every tick; acts when due (control ticks and the ticks before a support change).
-        self._declare_ticks(schedule, control_ticks)
+        self._declare_ticks(schedule, control_ticks, clock)
+        self.extension_speed = float(extension_speed)
         self.DeclareStateOutputPort("joint_ref", self._ref)
         self.DeclareVectorOutputPort(
             "joint_torque", self.N, self._calc_torque,
@@ -457,10 +575,14 @@ class LegController(_UpperLayer):
         """Swing-foot reference (Eqs 43-44) -> Newton IK -> joint references."""
         t = context.get_time()
         n = self.schedule.tick(t)
-        ph = self.schedule.phase(n + 1)
+        if self._clock is None:
+            m, late, plan = self.schedule.phase(n + 1).swing_phase, 0.0, None
+        else:
+            plan = self.plan_port.Eval(context)
+            m, late = self._clock.swing_phase(plan, n + 1), self._clock.late(plan, n + 1)
         ref = discrete_state.get_mutable_vector(0)
         N = self.N
-        if ph.swing_phase < 0:
+        if m < 0:
             old = ref.get_value()
             if np.any(old[N : 3 * N] != 0.0) or self.arm_swing is not None:
                 new = np.zeros(3 * N + 1)
@@ -470,13 +592,17 @@ class LegController(_UpperLayer):
                 ref.SetFromVector(new)
             return
         x, v = self.rs.split(self.state_port.Eval(context))
-        plan = self.plan_port.Eval(context)
+        if plan is None:
+            plan = self.plan_port.Eval(context)
         swing = self.legs[other(int(plan[PLAN_STANCE]))]
-        m = ph.swing_phase
         p_ref, v_ref = swing_reference(
             plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
             self.schedule.swing_duration, plan[PLAN_LAND_RATE],
         )  # fmt: skip
+        if late > 0.0:  # touchdown by contact, late: the foot goes on down
+            depth, rate = swing_extension(late, self.extension_speed)
+            p_ref[2] -= depth
+            v_ref[2] -= rate
         old = ref.get_value()
         joints = swing.joints
         # Warm start: the previous reference extrapolated to now (Newton then needs ~1 step).
@@ -517,7 +643,11 @@ class LegController(_UpperLayer):
 
     def _calc_torque(self, context, output):
         t = context.get_time()
-        support = self._ticks.support(int(round(t / self._ticks.time_step)))
+        n = int(round(t / self._ticks.time_step))
+        if self._clock is None:
+            support = self._ticks.support(n)
+        else:
+            support = self._clock.support(self.plan_port.Eval(context), n)
         s = self.state_port.Eval(context)
         x, v = s[: self._nx], s[self._nx : self._nx + self._nv]
         W = self.wrench_port.Eval(context)

@@ -14,6 +14,7 @@ Imports: pydrake.systems, biped_drake (config, control, model, sim, viz, walking
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
@@ -22,6 +23,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
+from biped_drake.control.plan import StepClock
 from biped_drake.control.posture import PostureGains
 from biped_drake.control.step_adjust import StepLimits
 from biped_drake.control.step_mpc import StepPlacement
@@ -34,6 +36,7 @@ from biped_drake.walking.controllers import (
     LegController,
     PostureController,
     StepAdjustment,
+    Touchdown,
 )
 from biped_drake.walking.monitor import FallMonitor
 from biped_drake.walking.setup import WalkingSetup, make_setup, min_step_width
@@ -132,9 +135,31 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
     )
 
 
+TOUCHDOWN_CONFIRM = 0.004  # [s] an early contact must load the swing sole this long
+
+
+def _touchdown(config: WalkConfig, setup: WalkingSetup) -> Touchdown | None:
+    """Return the planner's touchdown by contact of config.gait.touchdown (None: by time)."""
+    g, s = config.gait, setup.schedule
+    if g.touchdown != "contact":
+        return None
+    swing = s.step_ticks - s.ds_ticks
+    return Touchdown(
+        force=g.touchdown_force,
+        earliest_ticks=s.ds_ticks + int(math.ceil(g.earliest_touchdown * swing)),
+        max_late_ticks=int(round(g.max_swing_extension / s.time_step)),
+        extension_speed=g.extension_speed,
+        swing_height=g.swing_height,
+        early_height=g.early_touchdown_height,
+        confirm_ticks=max(1, int(round(TOUCHDOWN_CONFIRM / s.time_step))),
+    )
+
+
 def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
     """Add the footstep planner, posture controller and leg controller; return them."""
     robot, p = setup.robot, config.posture
+    touchdown = _touchdown(config, setup)
+    clock = StepClock(setup.schedule) if touchdown is not None else None
     planner = builder.AddSystem(
         FootstepPlanner(
             robot,
@@ -144,6 +169,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             setup.initial_plan,
             disturbance_gain=config.gait.disturbance_gain,
             adjustment=_step_adjustment(config, setup),
+            touchdown=touchdown,
         )  # fmt: skip
     )
     planner.set_name("footstep_planner")
@@ -167,6 +193,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             gains,
             setup.inertia,
             control_ticks=config.control_ticks,
+            clock=clock,
         )  # fmt: skip
     )
     posture.set_name("posture_controller")
@@ -179,6 +206,8 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             config.gait.swing_height,
             control_ticks=config.control_ticks,
             arm_swing=ArmSwing(robot, setup.legs, setup.x0) if config.gait.arm_swing else None,
+            clock=clock,
+            extension_speed=touchdown.extension_speed if touchdown is not None else 0.0,
         )  # fmt: skip
     )
     legs.set_name("leg_controller")
@@ -195,6 +224,8 @@ def _connect_loop(builder, plant, planner, posture, legs) -> None:
     builder.Connect(planner.GetOutputPort("plan"), legs.GetInputPort("plan"))
     builder.Connect(posture.GetOutputPort("foot_wrench_ref"), legs.GetInputPort("foot_wrench_ref"))
     builder.Connect(legs.GetOutputPort("joint_torque"), plant.GetInputPort("joint_torque"))
+    if planner.touchdown is not None:  # the soles' force sensors
+        builder.Connect(plant.GetOutputPort("foot_wrenches"), planner.GetInputPort("foot_wrenches"))
 
 
 def build_walking_diagram(

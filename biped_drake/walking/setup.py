@@ -120,7 +120,9 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
         gait, poles=tuple(g.poles), max_step_length=g.max_step_length,
         lateral_width=(0.5 * w, 3.0 * w),
     )  # fmt: skip
-    reference = WalkingReference(gait, schedule, com0, z_c)
+    reference = WalkingReference(
+        gait, schedule, com0, z_c, follow_ground=config.gait.touchdown == "contact"
+    )
     # Centroidal inertia at the standing pose: H's rotational block shifted to the COM.
     H = robot.mass_matrix(x0)
     r = com0 - x0[0:3]
