@@ -3,7 +3,8 @@
 
     python diagrams/push_map.py [--plant impulse] [--step 4] [--resolution 0.25]
         [--max-impulse 32] [--phases ds 20 50 80] [--directions 8] [--adaptation]
-        [--arm-swing] [--workers N | --scheduler ADDRESS] [--out results/push_map]
+        [--arm-swing] [--touchdown contact] [--workers N | --scheduler ADDRESS]
+        [--out results/push_map]
 
 The default walk (0.25 m/s, 0.5 s/step) is pushed once at the torso (the base link) for 0.1
 s, horizontally, starting at a phase of step --step (default 4, right stance, t = 3 s): "ds"
@@ -17,7 +18,8 @@ max"); every walk is one Dask task, each bisection round one sweep over the open
 rounds on one cluster). Writes results.csv and sweep.json (every walk), push_map.csv (a row
 per cell) and push_map.png (polar maps per phase) in --out; prints the table, the worst cell
 last. --adaptation walks with the step adjustment on (`gait.adaptation`; default: the
-paper's planner), --arm-swing with the arm swing (`gait.arm_swing`). Exit status 0, 2 bad
+paper's planner), --arm-swing with the arm swing (`gait.arm_swing`), --touchdown contact
+with the swing ended by the sole's contact (`gait.touchdown`). Exit status 0, 2 bad
 arguments (or an --out folder that holds another sweep's runs), 130 interrupted.
 """
 
@@ -72,18 +74,28 @@ def push_time(phase: str, step: int) -> float:
 
 
 def params_of(
-    cell: Cell, impulse: float, plant: str, adaptation: bool = False, arm_swing: bool = False
+    cell: Cell,
+    impulse: float,
+    plant: str,
+    adaptation: bool = False,
+    arm_swing: bool = False,
+    touchdown: str = "time",
 ) -> dict:
-    """Return the walk_task params of one push of the cell (gait.arm_swing only when on)."""
+    """Return the walk_task params of one push of the cell (gait.arm_swing only when on,
+    gait.touchdown only when not "time": the runs' ids unchanged otherwise)."""
     f = impulse / PUSH_DURATION
     a = math.radians(cell.angle)
     fx, fy = round(f * math.cos(a), 9) + 0.0, round(f * math.sin(a), 9) + 0.0
-    return {
-        "plant": plant,
-        "duration": round(cell.t_push + PUSH_DURATION + AFTER, 9),
-        "push": f"{cell.t_push:g},{fx:g},{fy:g},0,{PUSH_DURATION:g}",
-        "gait.adaptation": adaptation,
-    } | ({"gait.arm_swing": True} if arm_swing else {})
+    return (
+        {
+            "plant": plant,
+            "duration": round(cell.t_push + PUSH_DURATION + AFTER, 9),
+            "push": f"{cell.t_push:g},{fx:g},{fy:g},0,{PUSH_DURATION:g}",
+            "gait.adaptation": adaptation,
+        }
+        | ({"gait.arm_swing": True} if arm_swing else {})
+        | ({"gait.touchdown": touchdown} if touchdown != "time" else {})
+    )
 
 
 def survived(row: dict, velocity: float) -> bool:
@@ -110,6 +122,10 @@ def build_parser() -> ScriptParser:
     p.add_argument("--directions", type=positive_int, default=8, help="directions (8)")
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     p.add_argument("--arm-swing", action="store_true", help="arm swing on (gait.arm_swing)")
+    p.add_argument(
+        "--touchdown", choices=("time", "contact"), default="time",
+        help="when a swing ends (gait.touchdown; time)",
+    )  # fmt: skip
     add_sweep_arguments(p, default_out="results/push_map")
     return p
 
@@ -139,7 +155,7 @@ def bisect(cells, args, session) -> list:
         for c in todo:
             J = c.next_impulse(args.max_impulse)
             runs[f"{c.phase}/{c.angle:g}/{J:g}"] = params_of(
-                c, J, args.plant, args.adaptation, args.arm_swing
+                c, J, args.plant, args.adaptation, args.arm_swing, args.touchdown
             )
         result = run_sweep(
             runs, walk_task, args.out, workers=args.workers, scheduler=args.scheduler,
@@ -230,8 +246,10 @@ def main(argv=None) -> int:
         print(f"{c.phase:>6s} {describe(c.angle):>14s}  {at_least}{c.lo:6.2f}"
               f"         ({c.lo / mass:.3f}, {c.walks})")  # fmt: skip
     worst = min(cells, key=lambda c: c.lo)
-    label = (", step adjustment" if args.adaptation else "") + (
-        ", arm swing" if args.arm_swing else ""
+    label = (
+        (", step adjustment" if args.adaptation else "")
+        + (", arm swing" if args.arm_swing else "")
+        + (", touchdown by contact" if args.touchdown == "contact" else "")
     )
     figure = plot(cells, args.phases, out / "push_map.png", args.max_impulse, args.plant, label)
     print(f"figure: {figure}")

@@ -249,6 +249,17 @@ class FootstepPlanner(LeafSystem):
         a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
         p_c = p_c + h * v_c + 0.5 * h * h * a_c
         v_c = v_c + h * a_c
+        if contact and step > 0:
+            # An early / late touchdown: the DIPM (Eq 38, a fixed step period) plans from
+            # the COM state the ending step's pendulum had at the nominal touchdown; from
+            # the actual one, a late step's extra travel read as a state error was answered
+            # with steps at the reach (the timing is not a disturbance to correct).
+            off = (n + 1 - int(old[PLAN_START]) - self.schedule.step_ticks) * h
+            if off != 0.0:
+                omega = self.planner.omega
+                xy, vxy, _ = dipm.lipm_closed_form(p_c[:2], v_c[:2], pivot, omega, -off)
+                p_c, v_c = p_c.copy(), v_c.copy()
+                p_c[:2], v_c[:2] = xy, vxy
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
         p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
         if not contact:  # the paper's: the ground is at ground_height
