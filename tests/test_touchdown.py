@@ -125,3 +125,19 @@ def test_the_steps_follow_the_touchdowns_on_blind_steps():
         assert np.sign(off[0]) == sign, (terrain, off)
         if sign > 0:
             assert off[0] * config.time_step <= g.max_swing_extension
+
+
+@pytest.mark.slow
+def test_a_blind_step_up_is_walked_on_with_touchdown_by_contact():
+    """A blind 2 cm step up (10 s walks, adaptation on): with the swing ended by time the
+    landing foot is driven into the higher tread and the walk falls; ended by contact (the
+    sole loaded early, the step started then, the DIPM planning from the nominal-time state)
+    it walks on at >= 80 % of the commanded speed (the terrain sweep's pass)."""
+    outcomes = {}
+    for touchdown in ("time", "contact"):
+        g = GaitConfig(adaptation=True, touchdown=touchdown)
+        config = WalkConfig(duration=10.0, verify_every=0, gait=g, terrain="step:0.02")
+        outcomes[touchdown] = run_walk(config)
+    assert outcomes["time"].outcome == "fell"
+    assert outcomes["contact"].outcome == "completed"
+    assert outcomes["contact"].metrics["mean_speed"] >= 0.8 * 0.25
