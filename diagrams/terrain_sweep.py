@@ -2,7 +2,7 @@
 """Blind walks over ground the controller does not know: pass/fail and margin per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
-        [--adaptation] [--arm-swing] [--workers N | --scheduler ADDRESS]
+        [--adaptation] [--arm-swing] [--touchdown contact] [--workers N | --scheduler ADDRESS]
         [--out results/terrain_sweep]
 
 The default walk (0.25 m/s) over each terrain of the families (every feature starts at x =
@@ -13,7 +13,8 @@ of +-0.5 to +-2 cm over 0.2 m squares. The controller is blind (it assumes flat 
 at least 80 % of the command; its margins: that speed ratio and the minimum ZMP margin. One
 Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar per terrain,
 by family) in --out and prints the table. --adaptation: the step adjustment on
-(`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`). Exit status 0 (whatever
+(`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`), --touchdown contact the
+swing ended by the sole's contact (`gait.touchdown`). Exit status 0 (whatever
 passed), 2 bad arguments (or an --out folder that holds another sweep's runs), 130
 interrupted.
 """
@@ -51,6 +52,10 @@ def build_parser() -> ScriptParser:
     p.add_argument("--duration", type=positive, default=10.0, help="simulated s per walk (10)")
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     p.add_argument("--arm-swing", action="store_true", help="arm swing on (gait.arm_swing)")
+    p.add_argument(
+        "--touchdown", choices=("time", "contact"), default="time",
+        help="when a swing ends (gait.touchdown; time)",
+    )  # fmt: skip
     p.add_argument(
         "--families", nargs="+", choices=list(FAMILIES), default=list(FAMILIES),
         help="terrain families (all)",
@@ -108,7 +113,9 @@ def main(argv=None) -> int:
     specs = [s for fam in args.families for s in FAMILIES[fam]]
     runs = [
         {"plant": args.plant, "duration": args.duration, "terrain": s,
-         "gait.adaptation": args.adaptation} | ({"gait.arm_swing": True} if args.arm_swing else {})
+         "gait.adaptation": args.adaptation}
+        | ({"gait.arm_swing": True} if args.arm_swing else {})
+        | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})
         for s in specs
     ]  # fmt: skip
     with setup_errors_exit(parser.prog):
