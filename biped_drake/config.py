@@ -141,6 +141,8 @@ class GaitConfig:
     max_foot_speed: float = 1.0  # [m/s] how fast the step adjustment may move a landing point
     # [m] capture-point errors at touchdown below this are left to the DIPM (step adjustment)
     adjust_deadband: float = 0.001
+    # [s] time constant of the step adjustment's low-pass on the landing point (0: none)
+    adjust_filter: float = 0.0
     # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
     lateral_horizon: int = 3
     # [m] the placement QP's ankle strategy: how far each step's pendulum pivot (the centre of
@@ -208,6 +210,7 @@ class GaitConfig:
             raise ConfigError(p + "adaptation", f"must be true or false, got {self.adaptation!r}")
         _in_range(p + "max_foot_speed", self.max_foot_speed, 0.0, 10.0, lo_open=True, unit="m/s")
         _in_range(p + "adjust_deadband", self.adjust_deadband, 0.0, 0.05, unit="m")
+        _in_range(p + "adjust_filter", self.adjust_filter, 0.0, 0.2, unit="s")
         n = self.lateral_horizon
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 10:
             raise ConfigError(p + "lateral_horizon", f"must be an integer in [0, 10], got {n!r}")

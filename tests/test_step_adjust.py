@@ -28,6 +28,7 @@ from biped_drake.control.step_adjust import (
     StepLimits,
     adjusted_landing,
     capture_point,
+    filtered_landing,
     landing_error,
 )
 
@@ -126,6 +127,26 @@ def test_reach_keeps_the_soles_apart():
     build_walking_diagram(WalkConfig(gait=GaitConfig(step_width=w_min - 1e-3)))  # paper's
 
 
+def test_filtered_landing_is_a_first_order_low_pass():
+    """tau = 0 passes the target; otherwise each update moves dt / (tau + dt) of the way, so
+    a step of the target is followed as (1 - a)^n (exactly, to rounding), and a target
+    alternating by +-8 mm (the jitter seen on a side slope) is attenuated below 3 mm."""
+    prev, target = np.array([1.0, 0.06]), np.array([1.01, 0.05])
+    dt = 2.0**-8
+    assert np.all(filtered_landing(prev, target, dt, 0.0) == target)
+    a = dt / (0.02 + dt)
+    p = prev.copy()
+    for n in range(1, 30):
+        p = filtered_landing(p, target, dt, 0.02)
+        np.testing.assert_allclose(p - target, (prev - target) * (1 - a) ** n, atol=1e-15)
+    p = prev.copy()
+    swing = []
+    for n in range(200):
+        p = filtered_landing(p, prev + [0.0, 0.008 * (-1) ** n], dt, 0.02)
+        swing.append(p[1] - prev[1])
+    assert np.ptp(swing[100:]) < 0.003
+
+
 def test_pivot_offsets_stay_on_the_sole():
     """The placement QPs' pivot bounds come from the config (lateral 2 cm by default, the
     sagittal QP only when gait.sagittal_cop_offset > 0); a bound reaching the sole's edge
@@ -162,8 +183,9 @@ def test_step_limits_refuse_bad_values(kwargs, match):
 
 
 def test_adaptation_config(tmp_path):
-    """gait.adaptation is a YAML boolean (off/on, false/true); other values and a
-    non-positive foot speed are ConfigErrors naming the field."""
+    """gait.adaptation is a YAML boolean (off/on, false/true); other values, a non-positive
+    foot speed and the adaptation's other fields out of range are ConfigErrors naming the
+    field."""
     path = tmp_path / "c.yaml"
     path.write_text("gait: {adaptation: on, max_foot_speed: 0.8}\n")
     config = load_config(path)
@@ -174,6 +196,12 @@ def test_adaptation_config(tmp_path):
         GaitConfig(adaptation="yes")
     with pytest.raises(ConfigError, match="gait.max_foot_speed"):
         GaitConfig(max_foot_speed=0.0)
+    for field, bad in (
+        ("adjust_filter", -0.01), ("adjust_filter", 0.5), ("cop_offset", -0.01),
+        ("sagittal_cop_offset", float("nan")), ("lateral_horizon", 1.5),
+    ):  # fmt: skip
+        with pytest.raises(ConfigError, match=f"gait.{field}"):
+            GaitConfig(**{field: bad})
 
 
 def _steps(log):

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["StepLimits", "adjusted_landing", "capture_point", "landing_error"]
+__all__ = ["StepLimits", "adjusted_landing", "capture_point", "filtered_landing", "landing_error"]
 
 
 @dataclass(frozen=True)
@@ -100,3 +100,20 @@ def adjusted_landing(nominal, delta, stance, sigma: int, limits: StepLimits, pre
     if norm > reach:
         p = prev + step * (reach / norm)
     return p
+
+
+def filtered_landing(previous, target, dt: float, time_constant: float) -> np.ndarray:
+    """Return the landing point (2,) [m] in W moved from previous toward target by a
+    first-order low-pass of time constant tau [s] >= 0 sampled every dt [s]:
+    previous + dt / (tau + dt) (target - previous); tau = 0 returns target.
+
+    Why: Eq (1) carries the capture-point error to the touchdown by e^(omega tau), up to ~8x
+    at mid-swing, so the COM velocity's tick-to-tick noise on uneven ground (impacts, a
+    sliding sole) reaches the landing point amplified; unfiltered it jittered by +-8 mm per
+    control period on a 5 deg side slope, at the foot's speed bound.
+    """
+    prev = np.asarray(previous, float)[:2]
+    goal = np.asarray(target, float)[:2]
+    if time_constant <= 0.0:
+        return goal.copy()
+    return prev + (dt / (time_constant + dt)) * (goal - prev)

@@ -58,6 +58,7 @@ from biped_drake.control.step_adjust import (
     StepLimits,
     adjusted_landing,
     capture_point,
+    filtered_landing,
     landing_error,
 )
 from biped_drake.control.step_mpc import StepPlacement
@@ -346,6 +347,8 @@ class FootstepPlanner(LeafSystem):
             old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
             adj.control_ticks * h,
         )  # fmt: skip
+        if adj.filter_time > 0.0:
+            land = filtered_landing(old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time)
         moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
         if not moved and not np.any(old[PLAN_LAND_RATE]):
             return
@@ -372,6 +375,7 @@ class StepAdjustment:
     deadband: float = 0.001  # [m] capture-point errors at touchdown left to the DIPM
     placement: StepPlacement | None = None  # lateral landings at step starts (None: Eq 39)
     sagittal: StepPlacement | None = None  # sagittal landings at step starts (None: Eq 39)
+    filter_time: float = 0.0  # [s] the landing point's low-pass (`filtered_landing`; 0: none)
 
 
 @dataclass(frozen=True)

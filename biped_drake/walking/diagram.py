@@ -131,8 +131,9 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
             planner, g.lateral_horizon, cop_limit=g.sagittal_cop_offset, plane=0
         )
     return StepAdjustment(
-        setup.reference, limits, config.control_ticks, g.adjust_deadband, placement, sagittal
-    )
+        setup.reference, limits, config.control_ticks, g.adjust_deadband, placement, sagittal,
+        g.adjust_filter,
+    )  # fmt: skip
 
 
 TOUCHDOWN_CONFIRM = 0.004  # [s] an early contact must load the swing sole this long
