@@ -141,7 +141,8 @@ class GaitConfig:
     max_foot_speed: float = 1.0  # [m/s] how fast the step adjustment may move a landing point
     # [m] capture-point errors at touchdown below this are left to the DIPM (step adjustment)
     adjust_deadband: float = 0.001
-    # [s] time constant of the step adjustment's low-pass on the landing point (0: none)
+    # [s] time constant of the step adjustment's low-pass on the landing point at lift-off,
+    # shrinking toward the touchdown (walking.controllers.StepAdjustment; 0: none)
     adjust_filter: float = 0.0
     # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
     lateral_horizon: int = 3

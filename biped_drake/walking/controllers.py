@@ -25,6 +25,7 @@ arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -347,8 +348,11 @@ class FootstepPlanner(LeafSystem):
             old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
             adj.control_ticks * h,
         )  # fmt: skip
-        if adj.filter_time > 0.0:
-            land = filtered_landing(old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time)
+        if adj.filter_time > 0.0:  # scaled by Eq (1)'s amplification relative to lift-off
+            scale = math.exp(omega * (tau - self.schedule.swing_duration))
+            land = filtered_landing(
+                old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time * min(scale, 1.0)
+            )
         moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
         if not moved and not np.any(old[PLAN_LAND_RATE]):
             return
@@ -375,7 +379,10 @@ class StepAdjustment:
     deadband: float = 0.001  # [m] capture-point errors at touchdown left to the DIPM
     placement: StepPlacement | None = None  # lateral landings at step starts (None: Eq 39)
     sagittal: StepPlacement | None = None  # sagittal landings at step starts (None: Eq 39)
-    filter_time: float = 0.0  # [s] the landing point's low-pass (`filtered_landing`; 0: none)
+    # [s] the landing point's low-pass (`filtered_landing`; 0: none) at lift-off, scaled by
+    # e^(omega (tau - T_sw)) toward the touchdown (Eq (1)'s noise gain relative to lift-off:
+    # a late push is answered at once)
+    filter_time: float = 0.0
 
 
 @dataclass(frozen=True)
