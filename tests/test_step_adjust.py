@@ -320,3 +320,21 @@ def test_the_sagittal_placement_keeps_the_nominal_walk():
     plan = result.log["plan"]
     assert np.abs(plan[:, PLAN_COP][:, 0]).max() <= 0.04 + 1e-12
     assert np.abs(plan[:, PLAN_W_HAT][:, 0]).max() < 0.005  # [m]: the COM row of w_hat
+
+
+@pytest.mark.slow
+def test_the_landing_filter_steadies_the_landing_point_on_a_side_slope():
+    """A blind 5 deg side slope with touchdown by contact (10 s): unfiltered, the landing
+    point moves by 1.6 mm RMS per control period (the capture-point noise, amplified) and
+    the walk ends by the stance sole sliding into the swing foot; with gait.adjust_filter
+    20 ms it moves less than half as much and the walk completes (measured: 0.57 mm)."""
+    change, outcome = {}, {}
+    for tau in (0.0, 0.02):
+        g = GaitConfig(adaptation=True, touchdown="contact", adjust_filter=tau)
+        result = run_walk(WalkConfig(duration=10.0, verify_every=0, gait=g, terrain="side-slope:5"))
+        plan = result.log["plan"]
+        same = plan[1:, PLAN_STEP] == plan[:-1, PLAN_STEP]
+        moves = np.linalg.norm(np.diff(plan[:, PLAN_P_LAND][:, :2], axis=0), axis=1)[same]
+        change[tau], outcome[tau] = float(np.sqrt(np.mean(moves**2))), result.outcome
+    assert outcome[0.02] == "completed"
+    assert change[0.02] < 0.5 * change[0.0]
