@@ -77,3 +77,29 @@ def test_parallel_boxes_closed_form():
 def test_bad_arguments(args, match):
     with pytest.raises(ValueError, match=match):
         box_penetration(*args)
+
+
+def test_the_robots_feet_pair_is_the_box_test_of_their_sole_poses():
+    """RobotModel.foot_penetration (one compiled call from the links' poses) equals
+    box_penetration of the two feet's boxes built from RobotModel.foot_pose (1e-15 m:
+    rounding), on random leg configurations that make the feet overlap and not."""
+    from biped_drake.config import WalkConfig
+    from biped_drake.model.robot import RobotModel
+
+    robot = RobotModel.from_file(WalkConfig().model_file())
+    x0 = robot.neutral_configuration()
+    rng = np.random.default_rng(5)
+    overlapping = 0
+    for _ in range(200):
+        x = x0.copy()
+        x[12:] += rng.uniform(-0.6, 0.6, robot.num_joints)
+        kin = robot.kinematics(x)
+        boxes = []
+        for foot in robot.feet[:2]:
+            R_WS, p_WSo = robot.foot_pose(kin, foot)
+            half = np.array([foot.half_length, foot.half_width, foot.half_height])
+            boxes += [R_WS, p_WSo + half[2] * R_WS[:, 2], half]
+        want = box_penetration(*boxes)
+        assert robot.foot_penetration(kin) == pytest.approx(want, abs=1e-15)
+        overlapping += want > 0.0
+    assert 10 <= overlapping <= 190  # both cases are exercised

@@ -23,7 +23,7 @@ import numpy as np
 
 from biped_drake._jit import kernel
 
-__all__ = ["box_penetration", "box_penetration_kernel"]
+__all__ = ["box_penetration", "box_penetration_kernel", "sole_boxes_penetration"]
 
 _PARALLEL = 1e-9  # |A_i x B_j| below this: parallel edges, their cross axis is degenerate
 
@@ -82,3 +82,27 @@ def box_penetration(R_WA, p_WA, half_A, R_WB, p_WB, half_B) -> float:
     if np.any(args[2] < 0.0) or np.any(args[5] < 0.0):
         raise ValueError("half extents must be >= 0 [m]")
     return float(box_penetration_kernel(*args))
+
+
+@kernel
+def sole_boxes_penetration(R_WL, p_WL, links, R_LS, center_L, half) -> float:  # pragma: no cover
+    """Return the penetration depth [m] of two feet's collision boxes from their links' poses
+    (R_WL (L, 3, 3), p_WL (L, 3) in W): foot i is on link links[i], its sole frame R_LS[i]
+    at center_L[i] in the link, its box of half extents half[i] (sole frame axes) standing on
+    the sole (centre half[i, 2] above it). One compiled call for the fall monitor."""
+    R = np.empty((2, 3, 3))
+    c = np.empty((2, 3))
+    for f in range(2):
+        L = links[f]
+        for i in range(3):
+            for j in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += R_WL[L, i, k] * R_LS[f, k, j]
+                R[f, i, j] = acc
+        for i in range(3):
+            acc = p_WL[L, i]
+            for k in range(3):
+                acc += R_WL[L, i, k] * center_L[f, k]
+            c[f, i] = acc + half[f, 2] * R[f, i, 2]
+    return box_penetration_kernel(R[0], c[0], half[0], R[1], c[1], half[1])

@@ -227,10 +227,15 @@ class RobotModel:
         self.contact_p_L = np.array(points, dtype=float).reshape(-1, 3)
         self.contact_radius = np.array(radii, dtype=float)
         self.feet = feet
-        # the first two feet's collision-box half extents in their sole frames (foot_penetration)
-        self._foot_half_extents = [
-            np.array([f.half_length, f.half_width, f.half_height]) for f in feet[:2]
-        ]
+        # the first two feet's links, sole frames and collision-box half extents in their
+        # sole frames, stacked for collide.sole_boxes_penetration (foot_penetration)
+        pair = feet[:2]
+        self._foot_pair = (
+            np.array([f.link for f in pair], dtype=np.int64),
+            np.array([f.R_LS for f in pair], dtype=float).reshape(-1, 3, 3),
+            np.array([f.center_L for f in pair], dtype=float).reshape(-1, 3),
+            np.array([[f.half_length, f.half_width, f.half_height] for f in pair]).reshape(-1, 3),
+        )
         self._extract_probes(inspector, order, {foot.link for foot in feet})
 
     def _extract_probes(self, inspector, order, foot_links) -> None:
@@ -495,11 +500,7 @@ class RobotModel:
         apart; `model.collide`): the self-collision the plants do not model."""
         if len(self.feet) < 2:
             return 0.0
-        boxes = []
-        for foot, half in zip(self.feet[:2], self._foot_half_extents, strict=True):
-            R_WS, p_WSo = self.foot_pose(kin, foot)
-            boxes += [np.ascontiguousarray(R_WS), p_WSo + half[2] * R_WS[:, 2], half]
-        return float(collide.box_penetration_kernel(*boxes))
+        return float(collide.sole_boxes_penetration(kin.R_WL, kin.p_WL, *self._foot_pair))
 
     def com(self, x, kin: Kinematics | None = None) -> np.ndarray:
         """Return p_WCm (3,) [m], the center of mass in W."""
