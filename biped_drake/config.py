@@ -142,7 +142,7 @@ class GaitConfig:
     # [m] capture-point errors at touchdown below this are left to the DIPM (step adjustment)
     adjust_deadband: float = 0.001
     # [s] time constant of the step adjustment's low-pass on the landing point at lift-off,
-    # shrinking toward the touchdown (walking.controllers.StepAdjustment; 0: none)
+    # shrinking toward the touchdown (walking.planner.StepAdjustment; 0: none)
     adjust_filter: float = 0.0
     # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
     lateral_horizon: int = 3

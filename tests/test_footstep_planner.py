@@ -28,7 +28,7 @@ from biped_drake.control.plan import (
 )
 from biped_drake.gait import LEFT, RIGHT
 from biped_drake.model.legs import standing_pose
-from biped_drake.walking.controllers import FootstepPlanner
+from biped_drake.walking.planner import FootstepPlanner
 from biped_drake.walking.setup import make_setup
 
 GAIN = 0.5  # the disturbance filter gain under test (WalkConfig's default)

@@ -25,7 +25,8 @@ from biped_drake.control.swing import swing_position, swing_velocity
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
 from biped_drake.model.legs import foot_jacobian
-from biped_drake.walking.controllers import FootstepPlanner, LegController
+from biped_drake.walking.controllers import LegController
+from biped_drake.walking.planner import FootstepPlanner
 from biped_drake.walking.setup import make_setup
 
 

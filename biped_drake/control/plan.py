@@ -1,6 +1,6 @@
 """The footstep plan: the layout of the planner's "plan" vector, read by every controller.
 
-The FootstepPlanner (walking/controllers) writes one plan per step, at its touchdown (with
+The FootstepPlanner (walking/planner) writes one plan per step, at its touchdown (with
 step adjustment, `control.step_adjust`, it moves the landing point until the next one); the
 posture and leg controllers and the Meshcat markers read it. All positions in W [m].
 `StepClock`: the gait phase read from the plan's step start (touchdown by contact).

@@ -1,4 +1,5 @@
-"""The controller's LeafSystems: thin shells over pendulum, posture and legs.
+"""The controller's LeafSystems: thin shells over posture and legs (the footstep planner:
+`walking.planner`).
 
 Timing (all on the plant's tick grid, h = time_step; tick n is time n h):
 - The upper layer (footstep planner, posture QP, swing IK) runs in periodic discrete updates.
@@ -25,44 +26,26 @@ arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 from __future__ import annotations
 
 import logging
-import math
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake._jit import kernel
-from biped_drake.control import dipm
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.plan import (
-    PLAN_COM0,
-    PLAN_COP,
     PLAN_LAND_RATE,
     PLAN_P_LAND,
-    PLAN_P_STANCE,
     PLAN_P_SWING0,
-    PLAN_SHIFT,
     PLAN_SIZE,
     PLAN_STANCE,
     PLAN_START,
     PLAN_STEP,
-    PLAN_U,
-    PLAN_W_HAT,
-    PLAN_X3,
     StepClock,
     other,
 )
 from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
-from biped_drake.control.step_adjust import (
-    StepLimits,
-    adjusted_landing,
-    capture_point,
-    filtered_landing,
-    landing_error,
-)
-from biped_drake.control.step_mpc import StepPlacement
 from biped_drake.control.swing import swing_extension, swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
@@ -118,291 +101,6 @@ class RobotState:
     def split(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return (x, v) from the plant state vector."""
         return s[: self.nx], s[self.nx : self.nx + self.nv]
-
-
-class FootstepPlanner(LeafSystem):
-    """Once per step, the DIPM landing point of the next swing foot (Eq 39); with step
-    adjustment, that point re-solved every control period until the touchdown.
-
-    adjustment: None (the paper's planner) or a `StepAdjustment` (`control.step_adjust`):
-    the landing point moves by the capture-point error carried to the touchdown, within the
-    swing foot's reach and speed, and the DIPM then plans in the command shifted by the
-    adjustments made so far (the walk goes on from where the pushed robot landed instead of
-    stepping back to the original line).
-    """
-
-    def __init__(
-        self,
-        robot: RobotModel,
-        legs: dict[int, Leg],
-        schedule: GaitSchedule,
-        planner: dipm.FootPlacementPlanner,
-        initial_plan: np.ndarray,
-        ground_height: float = 0.0,
-        disturbance_gain: float = 0.0,
-        adjustment: StepAdjustment | None = None,
-        touchdown: Touchdown | None = None,
-    ):
-        super().__init__()
-        if not 0.0 <= disturbance_gain < 1.0:
-            raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
-        self.disturbance_gain = float(disturbance_gain)
-        self.robot, self.legs, self.schedule, self.planner = robot, legs, schedule, planner
-        self.adjustment, self.touchdown = adjustment, touchdown
-        self.rs = RobotState(robot)
-        self.ground_height = float(ground_height)
-        self.state_port = self.DeclareVectorInputPort(
-            "state", robot.num_positions + robot.num_velocities
-        )
-        self._plan = self.DeclareDiscreteState(BasicVector(np.asarray(initial_plan, float)))
-        self.DeclareStateOutputPort("plan", self._plan)
-        self.num_decisions = 0
-        self.num_adjustments = 0  # control periods whose landing point moved
-        self.num_early = self.num_late = 0  # steps started before / after their nominal tick
-        self._ticks = ticks = TickPhases(schedule)
-        h = schedule.time_step
-        if touchdown is not None:  # every tick: the swing foot's force ends the swing
-            self.wrench_port = self.DeclareVectorInputPort("foot_wrenches", 6 * len(robot.feet))
-            # [touched, held]: 1 once the swing sole has carried the touchdown force in the
-            # swing's final descent (it may bounce off again before the nominal tick: the
-            # touchdown has happened); the ticks it has been loaded in a row
-            self._touched = self.DeclareDiscreteState(2)
-            self._fz = {side: 6 * robot.feet.index(legs[side].foot) + 2 for side in legs}
-            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_contact)
-            return
-        if ticks.binary_exact():  # only the ticks before step starts (exact event times)
-            for period, offset in ticks.step_events():
-                self.DeclarePeriodicDiscreteUpdateEvent(period * h, offset * h, self._update)
-        else:  # every tick; acts on the tick before a step start
-            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._update)
-        if adjustment is not None:
-            self.DeclarePeriodicDiscreteUpdateEvent(adjustment.control_ticks * h, 0.0, self._adjust)
-
-    def _com_state(self, x, v):
-        kin = self.robot.kinematics(x)
-        p_c = dynamics.center_of_mass(self.robot.tree, kin)
-        v_c = dynamics.com_jacobian(self.robot.tree, kin) @ v
-        return kin, p_c, v_c
-
-    def _update(self, context, discrete_state):
-        # Every tick: only the last tick before a step start acts (a table lookup otherwise).
-        ticks = self._ticks
-        n = int(round(context.get_time() / ticks.time_step))
-        if not ticks.step_start(n + 1):
-            return
-        ph = self.schedule.phase(n + 1)
-        self._decide(context, discrete_state, n, ph.step, ph.stance)
-
-    def _on_tick_contact(self, context, discrete_state):
-        """Touchdown by contact (every tick): start step k + 1 at tick n + 1 when the swing
-        foot carries more than the touchdown force after the earliest swing phase (early
-        or on time), or else at the latest extension of the swing past its nominal end
-        (late); otherwise the step adjustment's control period."""
-        td, h = self.touchdown, self.schedule.time_step
-        n = int(round(context.get_time() / h))
-        old = context.get_discrete_state(0).get_value()
-        k = int(old[PLAN_STEP])
-        if k < 0:
-            if n + 1 == self.schedule.start_ticks:
-                self._decide(context, discrete_state, n, 0, self.schedule.stance_of(0))
-            return
-        local = n + 1 - int(old[PLAN_START])
-        n_T = self.schedule.step_ticks
-        if local >= td.earliest_ticks:
-            swing = other(int(old[PLAN_STANCE]))
-            touched, held = context.get_discrete_state(self._touched).get_value()
-            loaded = self.wrench_port.Eval(context)[self._fz[swing]] > td.force
-            held = held + 1.0 if loaded else 0.0  # ticks the sole has been loaded in a row
-            high = False  # the swing reference still above the final descent
-            if local < n_T:
-                m = (local - self.schedule.ds_ticks) / (n_T - self.schedule.ds_ticks)
-                z = swing_reference(
-                    old[PLAN_P_SWING0], old[PLAN_P_LAND], td.swing_height, m,
-                    self.schedule.swing_duration,
-                )[0][2]  # fmt: skip
-                high = z - old[PLAN_P_LAND][2] > td.early_height
-            touched = touched or (loaded and not high)  # a touch in the final descent
-            discrete_state.get_mutable_vector(self._touched).SetFromVector([touched, held])
-            if high:  # early: the sole loaded for a while (not a scuff) with the foot up
-                landed = held >= td.confirm_ticks
-            else:  # on time (a touch in the final descent, maybe bounced off) or late
-                landed = bool(touched) and local >= n_T
-            if landed or local >= n_T + td.max_late_ticks:
-                self.num_early += local < n_T
-                self.num_late += local > n_T
-                self._decide(context, discrete_state, n, k + 1, self.schedule.stance_of(k + 1))
-                discrete_state.get_mutable_vector(self._touched).SetFromVector([0.0, 0.0])
-                return
-        if self.adjustment is not None and n % self.adjustment.control_ticks == 0:
-            self._adjust(context, discrete_state)
-
-    def _decide(self, context, discrete_state, n: int, step: int, stance: int) -> None:
-        """Start step `step` (stance foot `stance`) at tick n + 1: its plan (Eq 39 / the
-        placement QPs) from the state at tick n."""
-        contact = self.touchdown is not None
-        h = self.schedule.time_step
-        x, v = self.rs.split(self.state_port.Eval(context))
-        kin, p_c, v_c = self._com_state(x, v)
-        # Predict the touchdown tick with the pendulum of the ending step (its pivot is the
-        # previous stance foot; before step 0, the foot the initial movement swings over).
-        old = context.get_discrete_state(0).get_value()
-        pivot = old[PLAN_P_STANCE][:2] + old[PLAN_COP] if step > 0 else old[PLAN_P_SWING0][:2]
-        a_c = np.zeros(3)
-        a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
-        p_c = p_c + h * v_c + 0.5 * h * h * a_c
-        v_c = v_c + h * a_c
-        if contact and step > 0:
-            # An early / late touchdown: the DIPM (Eq 38, a fixed step period) plans from
-            # the COM state the ending step's pendulum had at the nominal touchdown; from
-            # the actual one, a late step's extra travel read as a state error was answered
-            # with steps at the reach (the timing is not a disturbance to correct).
-            off = (n + 1 - int(old[PLAN_START]) - self.schedule.step_ticks) * h
-            if off != 0.0:
-                omega = self.planner.omega
-                xy, vxy, _ = dipm.lipm_closed_form(p_c[:2], v_c[:2], pivot, omega, -off)
-                p_c, v_c = p_c.copy(), v_c.copy()
-                p_c[:2], v_c[:2] = xy, vxy
-        p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
-        p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
-        if not contact:  # the paper's: the ground is at ground_height
-            p_st[2] = p_sw[2] = self.ground_height
-        # else the soles where they are: the next landing expected at the stance's height
-        # The ending step's landing command: the DIPM's, or where the adjustment moved it.
-        u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
-        adjusted, cop = np.zeros(2), np.zeros(2)
-        if self.adjustment is not None and step > 0:
-            adjusted = old[PLAN_P_LAND][:2] - old[PLAN_U]
-            u_prev, shift = old[PLAN_P_LAND][:2], shift + adjusted
-        # Disturbance estimate (extension, gain 0 = the paper's DIPM): the residual of Eq 38's
-        # one-step prediction from the previous touchdown, low-pass filtered; sagittal plane
-        # only (the lateral residual alternates with the support side). A step the
-        # adjustment moved by more than PUSHED_STEP answered a push, not a constant
-        # disturbance: it is left out, as is a step that ended off its nominal tick (touchdown
-        # by contact: Eq 38's period did not hold).
-        w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
-        pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
-        on_time = n + 1 - int(old[PLAN_START]) == self.schedule.step_ticks
-        if step > 0 and self.disturbance_gain > 0.0 and not pushed and on_time:
-            x3_prev = old[PLAN_X3].reshape(2, 3)
-            pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
-            # the ending step's pivot offset (the ankle strategy) is not a disturbance
-            pred += np.outer(old[PLAN_COP], self.planner.A[:, 2])
-            x3_now = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1)
-            w_hat[0] += self.disturbance_gain * ((x3_now - pred)[0] - w_hat[0])
-        offset = self.planner.compensation(w_hat)
-        if self.adjustment is None:
-            land = self.planner.next_landing(step, p_c[:2], v_c[:2], p_st[:2], offset)
-        else:  # Eq 39 in the command shifted by the adjustments so far
-            land = shift + self.planner.next_landing(
-                step, p_c[:2] - shift, v_c[:2], p_st[:2] - shift, offset
-            )
-            placement = self.adjustment.placement
-            if placement is not None:  # laterally: the placement QP over a few steps
-                land[1], cop[1] = placement.solve(step, p_c[1], v_c[1], p_st[1], shift[1])
-            sagittal = self.adjustment.sagittal
-            if sagittal is not None:  # and in x, with the disturbance estimate predicted
-                land[0], cop[0] = sagittal.solve(step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0])
-        plan = np.zeros(PLAN_SIZE)
-        plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
-        plan[PLAN_U] = land
-        plan[PLAN_W_HAT] = w_hat.ravel()
-        plan[PLAN_SHIFT] = shift
-        plan[PLAN_STEP], plan[PLAN_STANCE] = step, stance
-        plan[PLAN_P_STANCE], plan[PLAN_P_SWING0] = p_st, p_sw
-        plan[PLAN_P_LAND] = [land[0], land[1], p_st[2] if contact else self.ground_height]
-        plan[PLAN_COM0] = np.r_[p_c, v_c]
-        plan[PLAN_COP] = cop
-        plan[PLAN_START] = n + 1
-        discrete_state.get_mutable_vector(0).SetFromVector(plan)
-        self.num_decisions += 1
-
-    def _adjust(self, context, discrete_state):
-        """Step adjustment (`control.step_adjust`): move the landing point of the step in
-        progress by the capture-point error carried to its touchdown."""
-        adj = self.adjustment
-        ticks = self._ticks
-        h = ticks.time_step
-        n = int(round(context.get_time() / h))
-        old = context.get_discrete_state(0).get_value()
-        k = int(old[PLAN_STEP])
-        if k < 0 or (self.touchdown is None and ticks.step_start(n + 1)):
-            return  # before walking, or the step decision's tick (`_update` acts)
-        t = (n + 1) * h  # the landing point in force from tick n + 1 on
-        tau = (old[PLAN_START] + self.schedule.step_ticks) * h - t  # to the nominal touchdown
-        if tau <= 0.0:  # a late touchdown (by contact): the landing point stays, at rest
-            if np.any(old[PLAN_LAND_RATE]):
-                plan = old.copy()
-                plan[PLAN_LAND_RATE] = 0.0
-                discrete_state.get_mutable_vector(0).SetFromVector(plan)
-            return
-        x, v = self.rs.split(self.state_port.Eval(context))
-        _, p_c, v_c = self._com_state(x, v)
-        omega = self.planner.omega
-        p_ref, v_ref, _ = adj.reference.posture_target(t, old)
-        delta = landing_error(
-            capture_point(p_c + h * v_c, v_c, omega), capture_point(p_ref, v_ref, omega),
-            omega, tau, adj.deadband,
-        )  # fmt: skip
-        sigma = 1 if other(int(old[PLAN_STANCE])) == LEFT else -1
-        land = adjusted_landing(
-            old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
-            adj.control_ticks * h,
-        )  # fmt: skip
-        if adj.filter_time > 0.0:  # scaled by Eq (1)'s amplification relative to lift-off
-            scale = math.exp(omega * (tau - self.schedule.swing_duration))
-            land = filtered_landing(
-                old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time * min(scale, 1.0)
-            )
-        moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
-        if not moved and not np.any(old[PLAN_LAND_RATE]):
-            return
-        plan = old.copy()
-        plan[PLAN_P_LAND.start : PLAN_P_LAND.start + 2] = land
-        # The landing point's velocity over this control period, fed forward by the legs.
-        plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
-        discrete_state.get_mutable_vector(0).SetFromVector(plan)
-        self.num_adjustments += moved
-
-
-PUSHED_STEP = 0.01  # [m] a step adjusted by more than this answered a push (FootstepPlanner)
-
-
-@dataclass(frozen=True)
-class StepAdjustment:
-    """The FootstepPlanner's step adjustment: the posture reference (its capture-point plan),
-    the swing foot's limits, the adjustment period in plant ticks and the deadband of
-    `control.step_adjust.landing_error`."""
-
-    reference: WalkingReference
-    limits: StepLimits
-    control_ticks: int
-    deadband: float = 0.001  # [m] capture-point errors at touchdown left to the DIPM
-    placement: StepPlacement | None = None  # lateral landings at step starts (None: Eq 39)
-    sagittal: StepPlacement | None = None  # sagittal landings at step starts (None: Eq 39)
-    # [s] the landing point's low-pass (`filtered_landing`; 0: none) at lift-off, scaled by
-    # e^(omega (tau - T_sw)) toward the touchdown (Eq (1)'s noise gain relative to lift-off:
-    # a late push is answered at once)
-    filter_time: float = 0.0
-
-
-@dataclass(frozen=True)
-class Touchdown:
-    """Touchdown by contact (`gait.touchdown: contact`): the swing ends when its sole carries
-    more than `force` [N], from `earliest_ticks` after the step's start (the swing phase
-    `gait.earliest_touchdown`) — before its nominal end only while the swing reference is
-    more than `early_height` above the landing point (ground higher than expected) and the
-    sole has been loaded for `confirm_ticks` ticks in a row (a scuff is not a landing; a
-    touch in the last millimetres of the descent waits for the nominal tick) — or at the
-    latest `max_late_ticks` past its nominal end, its foot going on down meanwhile at up to
-    `extension_speed` [m/s] (`control.swing.swing_extension`)."""
-
-    force: float
-    earliest_ticks: int
-    max_late_ticks: int
-    extension_speed: float
-    swing_height: float  # [m] the swing's peak height (Eq 44)
-    early_height: float  # [m] a contact counts as early while the swing reference is higher
-    confirm_ticks: int  # an early contact must load the sole this many ticks in a row
 
 
 class _UpperLayer(LeafSystem):

@@ -31,14 +31,9 @@ from biped_drake.model.robot import RobotModel
 from biped_drake.sim.disturbances import PushSource
 from biped_drake.sim.verify import DynamicsVerifier
 from biped_drake.viz.meshcat import add_visualization
-from biped_drake.walking.controllers import (
-    FootstepPlanner,
-    LegController,
-    PostureController,
-    StepAdjustment,
-    Touchdown,
-)
+from biped_drake.walking.controllers import LegController, PostureController
 from biped_drake.walking.monitor import FallMonitor
+from biped_drake.walking.planner import FootstepPlanner, StepAdjustment, Touchdown
 from biped_drake.walking.setup import WalkingSetup, make_setup, min_step_width
 
 __all__ = ["WalkingDiagram", "build_walking_diagram", "make_plant"]
