@@ -172,6 +172,15 @@ class TickPhases:
         return [(self.step_ticks, first)]
 
 
+def smoothstep(r: float) -> tuple[float, float, float]:
+    """Return (s, ds/dr, d2s/dr2) of the smoothstep s = r^2 (3 - 2 r), r clipped to [0, 1]
+    (s = 0 before, 1 after, both derivatives 0 outside the open interval)."""
+    r = min(max(float(r), 0.0), 1.0)
+    if not 0.0 < r < 1.0:
+        return r, 0.0, 0.0
+    return r * r * (3.0 - 2.0 * r), 6.0 * r * (1.0 - r), 6.0 * (1.0 - 2.0 * r)
+
+
 def quintic(p0, v0, a0, p1, v1, a1, duration, t):
     """Return (p, v, a) at t [s] of the quintic from (p0, v0, a0) at 0 to (p1, v1, a1)."""
     T = float(duration)

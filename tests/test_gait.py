@@ -68,3 +68,18 @@ def test_due_events_are_exactly_the_due_ticks(start, T, ds, ticks):
         tp.binary_exact()
         and not TickPhases(GaitSchedule.from_seconds(1e-3, 1, 0.5, 0.05)).binary_exact()
     )
+
+
+def test_smoothstep_and_its_derivatives():
+    """s = r^2 (3 - 2 r) on (0, 1) with its first and second derivatives (central
+    differences, 1e-7), clipped outside: 0 before, 1 after, derivatives 0."""
+    from biped_drake.gait import smoothstep
+
+    assert smoothstep(-0.5) == (0.0, 0.0, 0.0) and smoothstep(1.5) == (1.0, 0.0, 0.0)
+    assert smoothstep(0.5)[0] == 0.5
+    eps = 1e-5
+    for r in (0.1, 0.37, 0.5, 0.9):
+        _, ds, dds = smoothstep(r)
+        up, down = smoothstep(r + eps), smoothstep(r - eps)
+        assert ds == pytest.approx((up[0] - down[0]) / (2 * eps), abs=1e-7)
+        assert dds == pytest.approx((up[1] - down[1]) / (2 * eps), abs=1e-7)

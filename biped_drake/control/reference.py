@@ -23,7 +23,7 @@ from biped_drake.control.plan import (
     PLAN_START,
     PLAN_STEP,
 )
-from biped_drake.gait import GaitSchedule, quintic
+from biped_drake.gait import GaitSchedule, quintic, smoothstep
 
 __all__ = ["WalkingReference"]
 
@@ -119,9 +119,8 @@ class WalkingReference:
         if self.follow_ground:
             z0, z1 = plan[PLAN_P_SWING0][2], plan[PLAN_P_STANCE][2]
             T = self.schedule.step_period
-            r = min(max(tau / T, 0.0), 1.0)
-            inside = 0.0 < r < 1.0
-            p[2] += z0 + (z1 - z0) * r * r * (3.0 - 2.0 * r)  # smoothstep
-            v[2] = (z1 - z0) * 6.0 * r * (1.0 - r) / T if inside else 0.0
-            a[2] = (z1 - z0) * 6.0 * (1.0 - 2.0 * r) / T**2 if inside else 0.0
+            s, ds, dds = smoothstep(tau / T)
+            p[2] += z0 + (z1 - z0) * s
+            v[2] = (z1 - z0) * ds / T
+            a[2] = (z1 - z0) * dds / T**2
         return p, v, a

@@ -48,7 +48,7 @@ from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
 from biped_drake.control.swing import swing_extension, swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
-from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases
+from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases, smoothstep
 from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.legs import Leg, solve_leg_ik_velocity
@@ -353,8 +353,8 @@ class LegController(_UpperLayer):
         if x is None:
             x, v = self.rs.split(self.state_port.Eval(context))
         t0, N = self.schedule.start_time, self.N
-        r = min(t / t0, 1.0) if t0 > 0.0 else 1.0
-        blend, blend_rate = r * r * (3.0 - 2.0 * r), (6.0 * r * (1.0 - r) / t0 if r < 1.0 else 0.0)
+        blend, rate, _ = smoothstep(t / t0) if t0 > 0.0 else (1.0, 0.0, 0.0)
+        blend_rate = rate / t0 if t0 > 0.0 else 0.0
         kin = self.robot.kinematics(x)
         for j, (s, s_dot) in self.arm_swing.references(x, v, kin).items():
             new[j] = self._theta_rest[j] + blend * s

@@ -33,6 +33,7 @@ from biped_drake.control.plan import (
     PLAN_U,
     PLAN_W_HAT,
     PLAN_X3,
+    StepClock,
     other,
 )
 from biped_drake.control.reference import WalkingReference
@@ -102,6 +103,7 @@ class FootstepPlanner(LeafSystem):
             # touchdown has happened); the ticks it has been loaded in a row
             self._touched = self.DeclareDiscreteState(2)
             self._fz = {side: 6 * robot.feet.index(legs[side].foot) + 2 for side in legs}
+            self._clock = StepClock(schedule)
             self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_contact)
             return
         if ticks.binary_exact():  # only the ticks before step starts (exact event times)
@@ -149,10 +151,9 @@ class FootstepPlanner(LeafSystem):
             held = held + 1.0 if loaded else 0.0  # ticks the sole has been loaded in a row
             high = False  # the swing reference still above the final descent
             if local < n_T:
-                m = (local - self.schedule.ds_ticks) / (n_T - self.schedule.ds_ticks)
                 z = swing_reference(
-                    old[PLAN_P_SWING0], old[PLAN_P_LAND], td.swing_height, m,
-                    self.schedule.swing_duration,
+                    old[PLAN_P_SWING0], old[PLAN_P_LAND], td.swing_height,
+                    self._clock.swing_phase(old, n + 1), self.schedule.swing_duration,
                 )[0][2]  # fmt: skip
                 high = z - old[PLAN_P_LAND][2] > td.early_height
             touched = touched or (loaded and not high)  # a touch in the final descent
@@ -185,15 +186,15 @@ class FootstepPlanner(LeafSystem):
         a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
         p_c = p_c + h * v_c + 0.5 * h * h * a_c
         v_c = v_c + h * a_c
+        late = n + 1 - int(old[PLAN_START]) - self.schedule.step_ticks  # [ticks] (< 0: early)
         if contact and step > 0:
             # An early / late touchdown: the DIPM (Eq 38, a fixed step period) plans from
             # the COM state the ending step's pendulum had at the nominal touchdown; from
             # the actual one, a late step's extra travel read as a state error was answered
             # with steps at the reach (the timing is not a disturbance to correct).
-            off = (n + 1 - int(old[PLAN_START]) - self.schedule.step_ticks) * h
-            if off != 0.0:
+            if late != 0:
                 omega = self.planner.omega
-                xy, vxy, _ = dipm.lipm_closed_form(p_c[:2], v_c[:2], pivot, omega, -off)
+                xy, vxy, _ = dipm.lipm_closed_form(p_c[:2], v_c[:2], pivot, omega, -late * h)
                 p_c, v_c = p_c.copy(), v_c.copy()
                 p_c[:2], v_c[:2] = xy, vxy
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
@@ -215,8 +216,7 @@ class FootstepPlanner(LeafSystem):
         # by contact: Eq 38's period did not hold).
         w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
         pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
-        on_time = n + 1 - int(old[PLAN_START]) == self.schedule.step_ticks
-        if step > 0 and self.disturbance_gain > 0.0 and not pushed and on_time:
+        if step > 0 and self.disturbance_gain > 0.0 and not pushed and late == 0:
             x3_prev = old[PLAN_X3].reshape(2, 3)
             pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
             # the ending step's pivot offset (the ankle strategy) is not a disturbance
