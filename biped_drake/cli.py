@@ -1,6 +1,7 @@
 """Command line of the walking run (``diagrams/walk.py`` and the ``biped-walk`` entry point).
 
-    python diagrams/walk.py [--duration S] [--velocity M_PER_S] [--step-period S]
+    python diagrams/walk.py [--duration S] [--velocity M_PER_S] [--lateral-velocity M_PER_S]
+                            [--yaw-rate RAD_PER_S] [--step-period S]
                             [--double-support S] [--model FILE] [--config FILE] [--out DIR]
                             [--meshcat] [--plant {impulse,drake}] [--no-figures]
 
@@ -48,6 +49,8 @@ __all__ = [
 FLAG_OF_FIELD = {
     "duration": "--duration",
     "gait.velocity": "--velocity",
+    "gait.lateral_velocity": "--lateral-velocity",
+    "gait.yaw_rate": "--yaw-rate",
     "gait.step_period": "--step-period",
     "gait.double_support": "--double-support",
     "model": "--model",
@@ -58,6 +61,8 @@ FLAG_OF_FIELD = {
 _DEST_OF_FLAG = {
     "--duration": "duration",
     "--velocity": "velocity",
+    "--lateral-velocity": "lateral_velocity",
+    "--yaw-rate": "yaw_rate",
     "--step-period": "step_period",
     "--double-support": "double_support",
     "--model": "model",
@@ -134,6 +139,14 @@ def build_parser(prog: str = "walk") -> argparse.ArgumentParser:
     )
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (10)")
     p.add_argument("--velocity", type=float, metavar="M_PER_S", help="walking speed [m/s] (0.25)")
+    p.add_argument(
+        "--lateral-velocity", type=float, metavar="M_PER_S",
+        help="sideways speed [m/s] to the left of the heading (0)",
+    )  # fmt: skip
+    p.add_argument(
+        "--yaw-rate", type=float, metavar="RAD_PER_S",
+        help="turn rate [rad/s], counterclockwise (0); the config's commands: a timeline",
+    )  # fmt: skip
     p.add_argument("--step-period", type=float, metavar="S", help="time per step [s] (0.5)")
     p.add_argument("--double-support", type=float, metavar="S", help="double support [s] (0.05)")
     p.add_argument("--model", metavar="FILE", help="model: shipped name or path (biped20.urdf)")
@@ -180,6 +193,10 @@ def config_from_args(args: argparse.Namespace):
             config.duration = args.duration
         if args.velocity is not None:
             config.gait.velocity = args.velocity
+        if args.lateral_velocity is not None:
+            config.gait.lateral_velocity = args.lateral_velocity
+        if args.yaw_rate is not None:
+            config.gait.yaw_rate = args.yaw_rate
         if args.step_period is not None:
             config.gait.step_period = args.step_period
         if args.double_support is not None:

@@ -22,6 +22,7 @@ import copy
 import dataclasses
 import math
 import re
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from biped_drake import model_path, models_dir
 
 __all__ = [
+    "CommandConfig",
     "ConfigError",
     "ContactConfig",
     "GaitConfig",
@@ -126,6 +128,11 @@ class GaitConfig:
     """Walking pattern and DIPM foot placement (paper Eqs 37-44, SIMULATION RESULTS)."""
 
     velocity: float = 0.25  # [m/s] commanded forward walking velocity (paper: 0.25)
+    # steering (extension; control.steering): the velocity to the left [m/s] and the yaw
+    # rate [rad/s] of the heading frame; with `commands` these are the values before the first
+    lateral_velocity: float = 0.0
+    yaw_rate: float = 0.0
+    max_step_yaw: float = 0.35  # [rad] bound on the yaw turned per step |yaw_rate| T
     step_period: float = 0.5  # [s] walking period per step T (paper: 0.5 s/step)
     double_support: float = 0.05  # [s] double support period per step (paper: 0.05)
     step_width: float = 0.12  # [m] lateral distance between the left and right foot centers
@@ -175,6 +182,8 @@ class GaitConfig:
         p = f"{prefix}."
         _in_range(p + "velocity", self.velocity, 0.0, 0.6, unit="m/s")
         T = _in_range(p + "step_period", self.step_period, 0.3, 1.0, unit="s")
+        _in_range(p + "max_step_yaw", self.max_step_yaw, 0.0, 0.6, lo_open=True, unit="rad")
+        check_steering(p, self.lateral_velocity, self.yaw_rate, T, self.max_step_yaw)
         ds = _in_range(p + "double_support", self.double_support, 0.0, unit="s")
         if ds >= 0.5 * T:
             raise ConfigError(
@@ -285,6 +294,35 @@ class ContactConfig:
             )
 
 
+def check_steering(prefix: str, lateral_velocity, yaw_rate, T: float, max_step_yaw: float):
+    """Raise ConfigError unless |lateral_velocity| <= MAX_LATERAL_VELOCITY and the yaw per
+    step |yaw_rate| T <= max_step_yaw (fields named with prefix)."""
+    _in_range(prefix + "lateral_velocity", lateral_velocity, -MAX_LATERAL_VELOCITY,
+              MAX_LATERAL_VELOCITY, unit="m/s")  # fmt: skip
+    w = _in_range(prefix + "yaw_rate", yaw_rate, unit="rad/s")
+    if abs(w) * T > max_step_yaw + 1e-12:
+        raise ConfigError(
+            prefix + "yaw_rate",
+            f"turns {abs(w) * T:g} rad per step (|yaw_rate| * step_period), more than "
+            f"gait.max_step_yaw = {max_step_yaw:g} rad",
+        )
+
+
+MAX_LATERAL_VELOCITY = 0.2  # [m/s] the sideways command's bound (the feet step out v_y T)
+
+
+@dataclass
+class CommandConfig:
+    """One entry of the command timeline (`WalkConfig.commands`; control.steering): from time
+    t [s] on (from the first step that starts then or later), the fields given; those left
+    out keep their previous values (at first: gait.velocity, lateral_velocity, yaw_rate)."""
+
+    t: float = 0.0  # [s]
+    velocity: typing.Optional[float] = None  # [m/s] forward, heading frame  # noqa: UP045
+    lateral_velocity: typing.Optional[float] = None  # [m/s] to the left  # noqa: UP045
+    yaw_rate: typing.Optional[float] = None  # [rad/s] counterclockwise  # noqa: UP045
+
+
 @dataclass
 class PushConfig:
     """A push on the robot (`biped_drake.sim.disturbances.Push`): DESIGN "Disturbances"."""
@@ -333,6 +371,8 @@ class WalkConfig:
     # e.g. "step:0.02" or "slope:5"); the controller is blind to it (assumes z = 0)
     terrain: str = "flat"
     pushes: list[PushConfig] = field(default_factory=list)  # pushes on the robot
+    # the command timeline: [{t: 0, velocity: 0.25}, {t: 4, yaw_rate: 0.3}, ...] (steering)
+    commands: list[CommandConfig] = field(default_factory=list)
 
     def terrain_model(self):
         """Return the Terrain of the ``terrain`` spec (ConfigError naming the field if bad)."""
@@ -390,6 +430,66 @@ class WalkConfig:
             raise ConfigError("verify_every", f"must be an integer >= 0 (plant steps), got {k!r}")
         self.terrain_model()
         self._validate_pushes()
+        self._validate_commands()
+
+    @property
+    def steered(self) -> bool:
+        """Return True when the walk is steered (a lateral velocity, a yaw rate or a command
+        timeline): its gait is `control.steering.SteeredGait`, not the paper's straight one."""
+        g = self.gait
+        return bool(self.commands) or g.lateral_velocity != 0.0 or g.yaw_rate != 0.0
+
+    def command_timeline(self) -> list:
+        """Return the timeline as `control.steering.Command`s (fields left out filled in)."""
+        from biped_drake.control.steering import Command
+
+        g = self.gait
+        now = {"velocity": g.velocity, "lateral_velocity": g.lateral_velocity,
+               "yaw_rate": g.yaw_rate}  # fmt: skip
+        out = [Command(0.0, **now)]
+        for c in self.commands:
+            for key in now:
+                if getattr(c, key) is not None:
+                    now[key] = getattr(c, key)
+            out.append(Command(float(c.t), **now))
+        return out
+
+    def _validate_commands(self) -> None:
+        """Raise ConfigError for a bad command entry, times out of order, or steering with
+        gait.adaptation (the step adjustment plans in world axes: not yet steered)."""
+        if not isinstance(self.commands, list):
+            raise ConfigError("commands", f"must be a list of commands, got {self.commands!r}")
+        g, last = self.gait, 0.0
+        for i, c in enumerate(self.commands):
+            name = f"commands[{i}]"
+            if not isinstance(c, CommandConfig):
+                raise ConfigError(name, f"must be a CommandConfig, got {type(c).__name__}")
+            t = _in_range(name + ".t", c.t, 0.0, unit="s")
+            if t < last:
+                raise ConfigError(
+                    name + ".t", f"{t:g} s is before the previous command ({last:g} s)"
+                )
+            last = t
+            if c.velocity is not None:
+                _in_range(name + ".velocity", c.velocity, 0.0, 0.6, unit="m/s")
+                if c.velocity * g.step_period > g.max_step_length:
+                    raise ConfigError(
+                        name + ".velocity",
+                        f"step length velocity * step_period = {c.velocity * g.step_period:g} m "
+                        f"exceeds gait.max_step_length = {g.max_step_length:g} m",
+                    )
+            check_steering(
+                name + ".",
+                0.0 if c.lateral_velocity is None else c.lateral_velocity,
+                0.0 if c.yaw_rate is None else c.yaw_rate,
+                g.step_period, g.max_step_yaw,
+            )  # fmt: skip
+        if self.steered and g.adaptation:
+            raise ConfigError(
+                "gait.adaptation",
+                "the step adjustment is not available for steered walks yet (a lateral "
+                "velocity, a yaw rate or commands); set it false",
+            )
 
     def _validate_pushes(self) -> None:
         """Raise ConfigError for a bad push, one after the run, or pushes on two bodies."""
@@ -462,11 +562,15 @@ def _check_keys(data, schema, where: str, prefix: str = "") -> None:
         kind = known[key].type  # a real type: pydrake's yaml needs them (no string annotations)
         if prefix == "" and key in _SECTIONS:
             _check_keys(value, _SECTIONS[key], where, prefix=f"{name}.")
-        elif kind == list[PushConfig]:
+        elif kind in (list[PushConfig], list[CommandConfig]):
+            what = "pushes" if kind == list[PushConfig] else "commands"
             if not isinstance(value, list):
-                raise ConfigError(name, f"must be a list of pushes, got {value!r} (in {where})")
+                raise ConfigError(name, f"must be a list of {what}, got {value!r} (in {where})")
+            item_schema = PushConfig if kind == list[PushConfig] else CommandConfig
             for i, item in enumerate(value):
-                _check_keys(item, PushConfig, where, prefix=f"{name}[{i}].")
+                _check_keys(item, item_schema, where, prefix=f"{name}[{i}].")
+        elif kind == typing.Optional[float] and not _is_number(value):  # noqa: UP045
+            raise ConfigError(name, f"must be a number, got {value!r} (in {where})")
         elif kind is float and not _is_number(value):
             raise ConfigError(name, f"must be a number, got {value!r} (in {where})")
         elif kind is int and (isinstance(value, bool) or not isinstance(value, int)):

@@ -25,6 +25,7 @@ from biped_drake.viz.meshcat import (
     WalkMarkers,
     _rotation_z_to,
     add_visualization,
+    draw_footholds,
     make_meshcat,
 )
 from biped_drake.viz.terrain import draw_terrain
@@ -287,6 +288,18 @@ def test_draw_terrain_height_mesh_for_other_terrains(meshcat):
 
     draw_terrain(meshcat, Bumps(), extent=((0.0, 1.0), (0.0, 0.5)))
     assert meshcat.HasPath("/drake/terrain/ground")
+
+
+def test_draw_footholds_draws_each_planned_step_and_grows_the_ground(robot, meshcat):
+    """Each planned foothold is one object under /drake/biped_footholds; the ground extent
+    grows to hold them with 1 m to spare; malformed footholds are a ValueError."""
+    P = np.array([[0.0, 0.0, 0.0], [0.3, 2.0, 0.0], [6.5, -0.1, 0.0]])
+    extent = draw_footholds(meshcat, robot, P, [0.0, 0.5, -0.2])
+    for k in range(3):
+        assert meshcat.HasPath(f"/drake/biped_footholds/{k}")
+    assert extent == ((-1.0, 7.5), (-1.5, 3.0))
+    with pytest.raises(ValueError, match="footholds"):
+        draw_footholds(meshcat, robot, P, [0.0, 0.5])
 
 
 def test_bad_arguments_are_clear_errors(robot, meshcat, tmp_path):

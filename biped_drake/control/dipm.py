@@ -437,8 +437,13 @@ class FootPlacementPlanner:
         max_step_length: float | None = None,
         lateral_width: tuple[float, float] | None = None,
     ):
-        if not isinstance(gait, PeriodicGait):
-            raise ValueError(f"gait must be a PeriodicGait, got {type(gait).__name__}")
+        # a PeriodicGait (the paper's straight walk) or a steered one (control.steering:
+        # its clamps act in the heading frame of the landing step)
+        self._steered = not isinstance(gait, PeriodicGait)
+        if self._steered and not hasattr(gait, "step_heading"):
+            raise ValueError(
+                f"gait must be a PeriodicGait or SteeredGait, got {type(gait).__name__}"
+            )
         self.gait = gait
         self.omega = gait.omega  # [1/s]
         self.T = gait.T  # [s]
@@ -496,6 +501,8 @@ class FootPlacementPlanner:
         # Eq 39: p_g^ref = f . (x(k) - x^cmd(k)) + p_g^cmd(k+1), in each plane.
         u = np.sum(self.gains * (x - self.command(k)), axis=-1) + self.command(k + 1)[:, 2]
         u = u + _array("offset", offset, (2,))
+        if self._steered:  # the clamps in the heading frame at the landing
+            return self._clamp_heading(k, u, p_g)
         if self.max_step_length is not None:
             u[0] = p_g[0] + np.clip(u[0] - p_g[0], -self.max_step_length, self.max_step_length)
         if self.lateral_width is not None:
@@ -503,3 +510,17 @@ class FootPlacementPlanner:
             d = np.clip(sigma * (u[1] - p_g[1]), *self.lateral_width)
             u[1] = p_g[1] + sigma * d
         return u
+
+    def _clamp_heading(self, k: int, u: np.ndarray, p_g: np.ndarray) -> np.ndarray:
+        """Return the landing point u (2,) [m], W, with next_landing's clamps applied in the
+        heading frame of step k + 1 (a steered gait: `control.steering`)."""
+        psi = self.gait.step_heading(k + 1)
+        c, s = np.cos(psi), np.sin(psi)
+        d = u - p_g
+        dx, dy = c * d[0] + s * d[1], -s * d[0] + c * d[1]  # R(psi)^T d
+        if self.max_step_length is not None:
+            dx = float(np.clip(dx, -self.max_step_length, self.max_step_length))
+        if self.lateral_width is not None:
+            sigma = int(self.gait.support_sign(k + 1))
+            dy = sigma * float(np.clip(sigma * dy, *self.lateral_width))
+        return p_g + np.array([c * dx - s * dy, s * dx + c * dy])

@@ -27,6 +27,7 @@ __all__ = [
     "PLAN_U",
     "PLAN_W_HAT",
     "PLAN_X3",
+    "PLAN_YAW",
     "StepClock",
     "other",
 ]
@@ -47,7 +48,9 @@ PLAN_COP = slice(35, 37)  # offset (x, y) [m] of the step's pendulum pivot, the 
 #   pressure the posture target swings about, from the stance sole's centre (the placement
 #   QP's ankle strategy, `control.step_mpc`; zero without it)
 PLAN_START = 37  # the current step's first tick (its touchdown; `StepClock` reads it)
-PLAN_SIZE = 38
+PLAN_YAW = slice(38, 41)  # yaw [rad] about world z of the stance sole, of the swing sole at
+#   lift-off and at its landing (a steered gait, `control.steering`; zero for the paper's)
+PLAN_SIZE = 41
 
 
 def other(side: int) -> int:

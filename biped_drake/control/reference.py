@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from biped_drake.control import dipm
+from biped_drake.control import dipm, steering
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_COP,
@@ -33,13 +33,15 @@ class WalkingReference:
 
     def __init__(
         self,
-        gait: dipm.PeriodicGait,
+        gait: dipm.PeriodicGait | steering.SteeredGait,
         schedule: GaitSchedule,
         p_WCm0,
         z_c: float,
         follow_ground: bool = False,
     ):
         self.gait = gait
+        self._steered = isinstance(gait, steering.SteeredGait)
+        self._upright, self._still = np.eye(3), np.zeros(3)
         self.schedule = schedule
         self.z_c = float(z_c)
         # With touchdown by contact: the COM height z_c above the ground the feet stand on,
@@ -57,6 +59,21 @@ class WalkingReference:
         # one vectorized evaluation: rows of [p, v, a] (T, 3, 3) by tick index.
         t = np.arange(schedule.start_ticks + 1) * schedule.time_step
         self._command_ticks = np.stack(self.commands(t), axis=1)
+
+    def attitude(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return the body attitude target (R_WB_ref (3, 3), w_WB_ref (3,) [rad/s], W) at t:
+        upright and facing the commanded heading (a steered gait; world x for the paper's)."""
+        if not self._steered:
+            return self._upright, self._still
+        psi, rate = self.gait.heading(t)
+        return steering.yaw_matrix(float(psi)), np.array([0.0, 0.0, float(rate)])
+
+    def headings(self, t) -> np.ndarray | None:
+        """Return the commanded heading psi [rad] (T,) at the times t (T,) [s] (a steered
+        gait), or None for the paper's straight walk along world x."""
+        if not self._steered:
+            return None
+        return np.asarray(self.gait.heading(np.asarray(t, dtype=float))[0], dtype=float)
 
     def initial(self, t: float):
         """Return (p, v, a) (2,) of the initial COM movement (quintic) at t < t_join."""

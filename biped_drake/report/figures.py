@@ -27,6 +27,7 @@ __all__ = [
     "default_workers",
     "plot_com",
     "plot_forces",
+    "plot_path",
     "plot_zmp",
     "push_intervals",
     "write_figures",
@@ -56,21 +57,13 @@ _COLORS = {RIGHT: "tab:red", LEFT: "tab:blue"}
 
 def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
     """Return path, where Fig. 8 is saved: the ZMP over the footprints, top view (x, y [m])."""
-    from matplotlib.patches import Patch, Polygon
+    from matplotlib.patches import Patch
 
     L = check_log(log)
     s = L["support"]
     fig = _figure(figsize=(10, 4))
     ax = fig.add_subplot()
-    prints = [(0, RIGHT), (0, LEFT)] if s[0] != NONE else []
-    prints += list(zip(*touchdowns(s), strict=True))
-    for i, foot in prints:
-        key = "right" if foot == RIGHT else "left"
-        yaw = L.get(f"foot_yaw_{key}")
-        corners = sole_corners(L[f"foot_{key}"][i], None if yaw is None else yaw[i], size)
-        ax.add_patch(
-            Polygon(corners, closed=True, fill=True, alpha=0.15, color=_COLORS[foot], lw=1.0)
-        )
+    _draw_footprints(ax, L, size)
     zmp = np.where((s == NONE)[:, None], np.nan, L["zmp"][:, :2])
     ax.plot(L["com"][:, 0], L["com"][:, 1], color="0.5", ls="--", lw=1.0, label="COM")
     ax.plot(zmp[:, 0], zmp[:, 1], color="k", lw=1.0, label="ZMP")
@@ -85,6 +78,61 @@ def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title("Trajectory of the zero moment point (cf. paper Fig. 8)")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _draw_footprints(ax, L, size) -> None:
+    """Draw the soles at the start and at each touchdown (yawed when the log has the yaws)."""
+    from matplotlib.patches import Polygon
+
+    s = L["support"]
+    prints = [(0, RIGHT), (0, LEFT)] if s[0] != NONE else []
+    prints += list(zip(*touchdowns(s), strict=True))
+    for i, foot in prints:
+        key = "right" if foot == RIGHT else "left"
+        yaw = L.get(f"foot_yaw_{key}")
+        corners = sole_corners(L[f"foot_{key}"][i], None if yaw is None else yaw[i], size)
+        ax.add_patch(
+            Polygon(corners, closed=True, fill=True, alpha=0.15, color=_COLORS[foot], lw=1.0)
+        )
+
+
+def plot_path(log, path, *, size=SOLE_SIZE) -> Path:
+    """Return path, where the top view of a steered walk is saved (x, y [m]): the footprints,
+    the COM and its commanded path, and the body's heading against the command each second."""
+    from matplotlib.patches import Patch
+
+    L = check_log(log)
+    t, com, ref, psi = L["t"], L["com"], L["com_ref"], L["heading_ref"]
+    A = L["x"][:, 3:12]
+    yaw = np.arctan2(A[:, 3], A[:, 0])  # the base's yaw: A_B[1, 0], A_B[0, 0]
+    fig = _figure(figsize=(7, 7))
+    ax = fig.add_subplot()
+    _draw_footprints(ax, L, size)
+    ax.plot(ref[:, 0], ref[:, 1], color="tab:green", lw=1.0, label="commanded COM")
+    ax.plot(com[:, 0], com[:, 1], color="k", lw=1.0, ls="--", label="COM")
+    marks = np.searchsorted(t, np.arange(np.ceil(t[0]), t[-1] + 1e-9, 1.0))
+    marks = marks[marks < t.size]
+    arrow = 0.08  # [m]
+    for angle, color, label in ((psi, "tab:green", "commanded heading"), (yaw, "k", "body")):
+        ax.quiver(
+            com[marks, 0], com[marks, 1], np.cos(angle[marks]), np.sin(angle[marks]),
+            color=color, angles="xy", scale_units="xy", scale=1.0 / arrow, width=0.004,
+            label=f"{label}, every 1 s",
+        )  # fmt: skip
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [
+        Patch(color=_COLORS[RIGHT], alpha=0.3, label="right footprint"),
+        Patch(color=_COLORS[LEFT], alpha=0.3, label="left footprint"),
+    ]
+    ax.legend(handles=handles, loc="best", fontsize="small")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("Path of the steered walk (top view)")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
@@ -410,13 +458,14 @@ def _raise_failed(failed) -> None:
     raise FigureError(f"{', '.join(lost)} not written: a worker process died ({err})") from err
 
 
-_ORDER = ("zmp.png", "com.png", "forces.png", "snapshots.png")  # write_figures' order
+_ORDER = ("zmp.png", "com.png", "forces.png", "path.png", "snapshots.png")  # written order
 # Relative drawing times: the longest are started first (the last to start is a short one).
-_COST = {"snapshots.png": 4.0, "com.png": 3.0, "zmp.png": 1.5, "forces.png": 1.0}
+_COST = {"snapshots.png": 4.0, "com.png": 3.0, "zmp.png": 1.5, "path.png": 1.5, "forces.png": 1.0}
 
 
 def write_figures(log, out_dir, robot=None, *, workers=None) -> list[Path]:
-    """Return the paths of zmp.png, com.png, forces.png (snapshots.png given the robot) written.
+    """Return the paths of zmp.png, com.png, forces.png (path.png for a steered walk,
+    snapshots.png given the robot) written.
 
     The figures are drawn in workers processes (forked; default: default_workers(), one per
     figure up to the cores; 1, or where fork is unavailable: in this process, one after the
@@ -430,6 +479,8 @@ def write_figures(log, out_dir, robot=None, *, workers=None) -> list[Path]:
         ("com.png", plot_com, (L, out / "com.png")),
         ("forces.png", plot_forces, (L, out / "forces.png")),
     ]
+    if "heading_ref" in L:  # a steered walk: its path from above
+        jobs.append(("path.png", plot_path, (L, out / "path.png")))
     failed = []  # [(figure name, exception)]
     if robot is not None:
         from biped_drake.report.snapshots import draw_snapshots, snapshot_panels

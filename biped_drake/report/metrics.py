@@ -8,7 +8,8 @@ Input is the log dict of DESIGN's results folder, sampled every control period (
     support (T,) 0 = double, 1 = right, 2 = left, 3 = none.
     Optional: foot_yaw_right, foot_yaw_left (T,) sole yaw about world z [rad] (default 0);
     contact (T,) the raw contact codes; tilt, com_height, body_clearance, foot_penetration (T,) and
-    com_height_nominal (the FallMonitor's signals); dynamics_error (T, 4) (the verifier's).
+    com_height_nominal (the FallMonitor's signals); dynamics_error (T, 4) (the verifier's);
+    heading_ref (T,) the commanded heading of a steered walk [rad] (`heading_metrics`).
 
 One definition each, used by the run, the report, the benchmarks and the sweeps: `zmp`
 (the zero moment point of foot wrenches on a plane, paper Fig. 8), `zmp_margins` (its signed
@@ -38,6 +39,7 @@ __all__ = [
     "fall_mask",
     "fall_reason",
     "fall_signals",
+    "heading_metrics",
     "foot_slip",
     "lowest_contact_point",
     "plain",
@@ -397,6 +399,8 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
     m["com_rms_error_y"] = float(np.sqrt(np.mean(e[:, 1] ** 2)))
     m["lateral_drift"] = float(np.mean(com[win, 1]) - com[0, 1])
 
+    if "heading_ref" in L:  # a steered walk (control.steering)
+        m.update(heading_metrics(L, i0))
     m.update(_fall_metrics(L))
     dyn = L.get("dynamics_error")
     if dyn is not None and dyn.ndim == 2 and dyn.shape[1] == 4:
@@ -414,6 +418,41 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
         m["wall_time"] = None
         m["real_time_factor"] = None
     return {k: plain(v) for k, v in m.items()}
+
+
+def heading_metrics(log, i0: int = 0) -> dict:
+    """Return the metrics of a steered walk (log with heading_ref (T,) [rad]) over the samples
+    from i0 on, in the heading frame H of the command:
+      mean_speed, lateral_speed [m/s]: the COM's displacement along H's x and y over the
+        window (each sample's step turned by the commanded heading) / its length;
+      lateral_drift [m]: mean COM offset from com_ref along H's y over the window (+ left);
+      heading_change_deg, heading_ref_change_deg: the body's yaw (the base's, averaged over
+        the last step period) and the command's, from the first sample;
+      heading_error_deg: their difference at the end (body - command); heading_error_rms_deg
+        over the window (of the unaveraged yaw: it holds the steps' yaw sway).
+    """
+    L = check_log(log)
+    t, com, ref, psi = L["t"], L["com"][:, :2], L["com_ref"][:, :2], L["heading_ref"]
+    A = L["x"][:, 3:12]
+    yaw = np.unwrap(np.arctan2(A[:, 3], A[:, 0]))  # A_B row-major: [1, 0] and [0, 0]
+    d = np.diff(com[i0:], axis=0)
+    mid = 0.5 * (psi[i0:-1] + psi[i0 + 1 :])
+    c, s = np.cos(mid), np.sin(mid)
+    span = float(t[-1] - t[i0])
+    m: dict = {}
+    if span > 0.0:
+        m["mean_speed"] = float(np.sum(c * d[:, 0] + s * d[:, 1]) / span)
+        m["lateral_speed"] = float(np.sum(-s * d[:, 0] + c * d[:, 1]) / span)
+    e = (com - ref)[i0:]
+    m["lateral_drift"] = float(np.mean(-np.sin(psi[i0:]) * e[:, 0] + np.cos(psi[i0:]) * e[:, 1]))
+    idx, _ = touchdowns(L["support"])
+    period = float(np.median(np.diff(t[idx]))) if idx.size > 1 else 0.5
+    last = t >= t[-1] - period
+    m["heading_change_deg"] = math.degrees(float(np.mean(yaw[last]) - yaw[0]))
+    m["heading_ref_change_deg"] = math.degrees(float(np.mean(psi[last]) - psi[0]))
+    m["heading_error_deg"] = m["heading_change_deg"] - m["heading_ref_change_deg"]
+    m["heading_error_rms_deg"] = math.degrees(float(np.sqrt(np.mean((yaw - psi)[i0:] ** 2))))
+    return m
 
 
 def plain(v):

@@ -99,6 +99,21 @@ def summary_table(metrics: dict, config=None, outcome: dict | None = None) -> st
         ("wall time [s]", _fmt(m.get("wall_time"), ".2f"), "-", "-"),
         ("real-time factor", _fmt(m.get("real_time_factor"), ".2f"), "-", "-"),
     ]
+    if "heading_change_deg" in m:  # a steered walk: the heading and the sideways speed
+        rows[4:4] = [
+            (
+                "lateral speed [m/s]",
+                _fmt(m.get("lateral_speed"), "+.3f"),
+                _fmt(g.lateral_velocity, "+.3f") if g and not config.commands else "-",
+                "-",
+            ),
+            (
+                "heading change [deg]",
+                _fmt(m.get("heading_change_deg"), "+.1f"),
+                _fmt(m.get("heading_ref_change_deg"), "+.1f"),
+                "-",
+            ),
+        ]
     if config is not None and hasattr(config, "terrain"):
         world = str(config.terrain)
         if world != "flat":

@@ -47,7 +47,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from biped_drake.control.plan import PLAN_P_LAND, PLAN_P_STANCE, PLAN_SIZE, PLAN_STANCE
+from biped_drake.control.plan import (
+    PLAN_P_LAND,
+    PLAN_P_STANCE,
+    PLAN_SIZE,
+    PLAN_STANCE,
+    PLAN_YAW,
+)
 from biped_drake.gait import LEFT, RIGHT
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.terrain import Flat, Terrain
@@ -61,6 +67,7 @@ __all__ = [
     "Visualization",
     "WalkMarkers",
     "add_visualization",
+    "draw_footholds",
     "make_meshcat",
 ]
 
@@ -324,12 +331,14 @@ class WalkMarkers(LeafSystem):
             self._show(path, on, t)
             if on:
                 p = np.asarray(plan[PLAN_P_LAND], dtype=float) + [0.0, 0.0, 0.003]
-                m.SetTransform(path, RigidTransform(p), t)
+                R = RotationMatrix.MakeZRotation(float(plan[PLAN_YAW][2]))
+                m.SetTransform(path, RigidTransform(R, p), t)
         on = k_stance is not None
         self._show(f"{MARKERS}/plan/stance", on, t)
         if on:
             p = np.asarray(plan[PLAN_P_STANCE], dtype=float) + [0.0, 0.0, 0.001]
-            m.SetTransform(f"{MARKERS}/plan/stance", RigidTransform(p), t)
+            R = RotationMatrix.MakeZRotation(float(plan[PLAN_YAW][0]))
+            m.SetTransform(f"{MARKERS}/plan/stance", RigidTransform(R, p), t)
 
 
 # ------------------------------------------------------------------------------- wiring
@@ -483,6 +492,7 @@ def add_visualization(
     show_collision: bool = False,
     robot_alpha: float = 1.0,
     model_file=None,
+    footholds=None,
 ) -> Visualization:
     """Return the Visualization added to builder: SceneGraph + Meshcat view of the robot.
 
@@ -496,6 +506,9 @@ def add_visualization(
     collision geometry (hidden by default, toggled in Meshcat's menu). robot_alpha in
     (0, 1]: opacity of the robot (< 1 shows the COM sphere and force arrows inside it; adds
     Meshcat's alpha slider). model_file: the model to draw (default: the robot's own file).
+    footholds: (positions (K, 3) [m], yaws (K,) [rad]) of the planned steps, W (a steered
+    walk's commanded footholds), drawn as outlines on the ground; the ground is drawn out
+    to cover them.
     """
     if not isinstance(meshcat, Meshcat):
         raise TypeError(
@@ -546,12 +559,37 @@ def add_visualization(
         _connect_first3(builder, com_port, markers.GetInputPort("com"), "viz_com")
     if com_ref_port is not None:
         _connect_first3(builder, com_ref_port, markers.GetInputPort("com_ref"), "viz_com_ref")
+    if footholds is not None:
+        ground_extent = draw_footholds(meshcat, robot, *footholds, extent=ground_extent)
     draw_terrain(meshcat, terrain, ground_extent)
     meshcat.SetProperty("/Axes", "visible", False)  # its blue z axis looks like a force arrow
     meshcat.SetProperty("/Grid", "visible", False)  # the checkered ground replaces it
     return Visualization(
         meshcat, scene_graph, geometry_plant, to_q, to_pose, visualizer, markers, period
     )
+
+
+def draw_footholds(meshcat: Meshcat, robot, positions, yaws, extent=GROUND_EXTENT):
+    """Draw the planned footholds (positions (K, 3) [m], yaws (K,) [rad], W) as thin grey
+    soles under `{MARKERS}_footholds`; return extent ((x_min, x_max), (y_min, y_max)) [m]
+    grown to hold them with 1 m to spare."""
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    psi = np.asarray(yaws, dtype=float).reshape(-1)
+    if psi.shape[0] != P.shape[0] or not (np.all(np.isfinite(P)) and np.all(np.isfinite(psi))):
+        raise ValueError(f"footholds must be finite (K, 3) positions and (K,) yaws, got {P.shape}")
+    path = f"{MARKERS}_footholds"
+    meshcat.Delete(path)
+    foot = robot.feet[0]
+    box = Box(2 * foot.half_length, 2 * foot.half_width, 0.002)
+    for k in range(P.shape[0]):
+        meshcat.SetObject(f"{path}/{k}", box, Rgba(0.15, 0.15, 0.15, 0.25))
+        X = RigidTransform(RotationMatrix.MakeZRotation(float(psi[k])), P[k] + [0.0, 0.0, 0.001])
+        meshcat.SetTransform(f"{path}/{k}", X)
+    (x0, x1), (y0, y1) = np.asarray(extent, dtype=float).reshape(2, 2)
+    if P.shape[0]:
+        x0, x1 = min(x0, P[:, 0].min() - 1.0), max(x1, P[:, 0].max() + 1.0)
+        y0, y1 = min(y0, P[:, 1].min() - 1.0), max(y1, P[:, 1].max() + 1.0)
+    return ((x0, x1), (y0, y1))
 
 
 def _connect_first3(builder, src, dst, name: str) -> None:

@@ -26,6 +26,7 @@ arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -41,11 +42,13 @@ from biped_drake.control.plan import (
     PLAN_STANCE,
     PLAN_START,
     PLAN_STEP,
+    PLAN_YAW,
     StepClock,
     other,
 )
 from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
+from biped_drake.control.steering import yaw_matrix
 from biped_drake.control.swing import swing_extension, swing_reference
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases, smoothstep
@@ -203,7 +206,6 @@ class PostureController(_UpperLayer):
         self._declare_ticks(schedule, control_ticks, clock)
         self.DeclareStateOutputPort("foot_wrench_ref", self._wrench)
         self.DeclareStateOutputPort("com_target", self._target)
-        self._eye = np.eye(3)
 
     def _update(self, context, discrete_state):
         """COM/attitude feedback (Eq 16) -> foot-wrench QP (Eqs 22-36) for tick n + 1."""
@@ -217,10 +219,12 @@ class PostureController(_UpperLayer):
         p_c = dynamics.center_of_mass(robot.tree, kin)
         v_c = dynamics.com_jacobian(robot.tree, kin) @ v
         p_ref, v_ref, a_ref = self.ref.posture_target(t1, plan)
+        R_ref, w_ref = self.ref.attitude(t1)
         u_star = posture_feedback(
             p_c, v_c, x[3:12].reshape(3, 3), v[3:6],
-            p_WCm_ref=p_ref, R_WB_ref=self._eye, gains=self.gains, mass=self.mass,
-            inertia=self.inertia, v_WCm_ref=v_ref, a_WCm_ref=a_ref, g_W=self.gravity,
+            p_WCm_ref=p_ref, R_WB_ref=R_ref, gains=self.gains, mass=self.mass,
+            inertia=self.inertia, v_WCm_ref=v_ref, a_WCm_ref=a_ref, w_WB_ref=w_ref,
+            g_W=self.gravity,
         )  # fmt: skip
         R_R, p_R = robot.foot_pose(kin, self.legs[RIGHT].foot)
         R_L, p_L = robot.foot_pose(kin, self.legs[LEFT].foot)
@@ -330,8 +334,14 @@ class LegController(_UpperLayer):
         guess = old[joints] + old[N + joints] * dt
         V_ref = np.zeros(6)
         V_ref[3:] = v_ref
+        R_ref = self._eye
+        _, yaw0, yaw1 = plan[PLAN_YAW]
+        if yaw0 != 0.0 or yaw1 != 0.0:  # a steered gait: the sole turns as Eq 43 moves it
+            s, ds = 0.5 * (1.0 - math.cos(math.pi * m)), 0.5 * math.pi * math.sin(math.pi * m)
+            R_ref = yaw_matrix(yaw0 + s * (yaw1 - yaw0))
+            V_ref[2] = ds * (yaw1 - yaw0) / self.schedule.swing_duration
         theta, thetadot, _, err = solve_leg_ik_velocity(
-            self.robot, x, v, swing, guess, self._eye, p_ref, V_ref, tol=1e-7, max_iter=8
+            self.robot, x, v, swing, guess, R_ref, p_ref, V_ref, tol=1e-7, max_iter=8
         )
         self.max_ik_error = max(self.max_ik_error, err)
         new = np.zeros(3 * N + 1)  # [theta_ref, thetadot_ref, thetaddot_ref, t_ref]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -151,6 +152,17 @@ def _touchdown(config: WalkConfig, setup: WalkingSetup) -> Touchdown | None:
     )
 
 
+def _planned_footholds(config: WalkConfig, setup: WalkingSetup):
+    """Return (positions (K, 3) [m], yaws (K,) [rad]) of a steered walk's commanded
+    footholds of the steps that start within the run (None for the paper's walk)."""
+    if not config.steered:
+        return None
+    s, gait = setup.schedule, setup.gait
+    K = max(int((config.duration - s.start_time) / s.step_period) + 2, 0)
+    P = np.array([np.r_[gait.foothold(k), 0.0] for k in range(K)]).reshape(-1, 3)
+    return P, np.array([gait.foot_yaw(k) for k in range(K)])
+
+
 def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
     """Add the footstep planner, posture controller and leg controller; return them."""
     robot, p = setup.robot, config.posture
@@ -282,6 +294,7 @@ def build_walking_diagram(
             com_ref_port=posture.GetOutputPort("com_target"),
             plan_port=planner.GetOutputPort("plan"), external_force_port=push_port,
             external_link=robot.link_index(plant.external_body), terrain=terrain,
+            footholds=_planned_footholds(config, setup),
         )  # fmt: skip
     diagram = builder.Build()
     diagram.set_name("biped_walking")

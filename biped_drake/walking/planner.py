@@ -33,10 +33,12 @@ from biped_drake.control.plan import (
     PLAN_U,
     PLAN_W_HAT,
     PLAN_X3,
+    PLAN_YAW,
     StepClock,
     other,
 )
 from biped_drake.control.reference import WalkingReference
+from biped_drake.control.steering import SteeredGait
 from biped_drake.control.step_adjust import (
     StepLimits,
     adjusted_landing,
@@ -214,6 +216,9 @@ class FootstepPlanner(LeafSystem):
         # adjustment moved by more than PUSHED_STEP answered a push, not a constant
         # disturbance: it is left out, as is a step that ended off its nominal tick (touchdown
         # by contact: Eq 38's period did not hold).
+        # Steered (control.steering): "sagittal" is the heading's axis; w_hat is kept in the
+        # heading frame of the step and its offset turned back to W.
+        psi = self._gait_heading(step)
         w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
         pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
         if step > 0 and self.disturbance_gain > 0.0 and not pushed and late == 0:
@@ -222,8 +227,11 @@ class FootstepPlanner(LeafSystem):
             # the ending step's pivot offset (the ankle strategy) is not a disturbance
             pred += np.outer(old[PLAN_COP], self.planner.A[:, 2])
             x3_now = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1)
-            w_hat[0] += self.disturbance_gain * ((x3_now - pred)[0] - w_hat[0])
+            residual = _turn(x3_now - pred, -psi) if psi is not None else x3_now - pred
+            w_hat[0] += self.disturbance_gain * (residual[0] - w_hat[0])
         offset = self.planner.compensation(w_hat)
+        if psi is not None:
+            offset = _turn(offset[:, None], psi)[:, 0]
         if self.adjustment is None:
             land = self.planner.next_landing(step, p_c[:2], v_c[:2], p_st[:2], offset)
         else:  # Eq 39 in the command shifted by the adjustments so far
@@ -247,8 +255,16 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_COM0] = np.r_[p_c, v_c]
         plan[PLAN_COP] = cop
         plan[PLAN_START] = n + 1
+        if psi is not None:  # the swing sole turns from its last stance yaw to its landing's
+            gait = self.planner.gait
+            plan[PLAN_YAW] = [gait.foot_yaw(j) for j in (step, step - 1, step + 1)]
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_decisions += 1
+
+    def _gait_heading(self, step: int) -> float | None:
+        """Return the commanded heading psi_k [rad] of a steered gait (None: the paper's)."""
+        gait = self.planner.gait
+        return gait.step_heading(step) if isinstance(gait, SteeredGait) else None
 
     def _adjust(self, context, discrete_state):
         """Step adjustment (`control.step_adjust`): move the landing point of the step in
@@ -296,6 +312,12 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_adjustments += moved
+
+
+def _turn(a: np.ndarray, psi: float) -> np.ndarray:
+    """Return R(psi) a: the columns (2, n) of a turned by psi [rad] about world z."""
+    c, s = np.cos(psi), np.sin(psi)
+    return np.stack([c * a[0] - s * a[1], s * a[0] + c * a[1]])
 
 
 PUSHED_STEP = 0.01  # [m] a step adjusted by more than this answered a push (FootstepPlanner)

@@ -364,6 +364,9 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
         extra.update(tilt=F[:, 0], com_height=F[:, 1], body_clearance=F[:, 2])
         extra["foot_penetration"] = F[:, 3]
         extra["com_height_nominal"] = np.array(setup.z_c)
+    heading = setup.reference.headings(t)
+    if heading is not None:  # a steered walk: the commanded heading [rad] (control.steering)
+        extra["heading_ref"] = heading
     if "dynamics_error" in logs:
         # [H, b relative error of the latest check, worst H, worst b so far] per sample
         extra["dynamics_error"] = logs["dynamics_error"].data().T

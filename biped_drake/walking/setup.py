@@ -18,7 +18,7 @@ import numpy as np
 
 from biped_drake import rotation
 from biped_drake.config import ConfigError, WalkConfig
-from biped_drake.control import dipm
+from biped_drake.control import dipm, steering
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_P_LAND,
@@ -45,7 +45,7 @@ class WalkingSetup:
     robot: RobotModel
     legs: dict
     schedule: GaitSchedule
-    gait: dipm.PeriodicGait
+    gait: dipm.PeriodicGait | steering.SteeredGait
     planner: dipm.FootPlacementPlanner
     reference: WalkingReference
     x0: np.ndarray
@@ -102,18 +102,29 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
 
     # Initial stance = the gait's double-support stance at t0: the stance foot of step 0 at
     # its command p_g(0), the other foot at p_g(-1) (step -1's pivot, half a ramped step back).
-    gait0 = make_gait(0.0)
-    ahead = float(gait0.sagittal(0)[2])
-    behind = float(gait0._sagittal_any(-1)[2])
-    p_R = np.array([ahead if first == RIGHT else behind, -0.5 * w, 0.0])
-    p_L = np.array([ahead if first == LEFT else behind, 0.5 * w, 0.0])
-    gait = make_gait(0.0)
+    if config.steered:  # a command timeline (control.steering)
+        n_steps = int(np.ceil(2.0 * config.duration / T)) + 8  # early touchdowns included
+        commands = steering.step_commands(
+            config.command_timeline(), schedule.start_time, T, n_steps
+        )
+        gait = steering.SteeredGait(
+            omega, T, schedule.start_time, w, g.first_support, g.ramp_steps, commands
+        )
+        ahead, behind = gait.foothold(0), gait.foothold(-1)
+        p_first, p_other = np.r_[ahead, 0.0], np.r_[behind, 0.0]
+    else:
+        gait = make_gait(0.0)
+        ahead = float(gait.sagittal(0)[2])
+        behind = float(gait._sagittal_any(-1)[2])
+        p_first = np.array([ahead, -0.5 * w if first == RIGHT else 0.5 * w, 0.0])
+        p_other = np.array([behind, 0.5 * w if first == RIGHT else -0.5 * w, 0.0])
+    p_R, p_L = (p_first, p_other) if first == RIGHT else (p_other, p_first)
     probe = WalkingReference(gait, schedule, np.zeros(3), z_c)
     rear, front = min(p_R[0], p_L[0]), max(p_R[0], p_L[0])
     # Start a little behind the joining point (less counter-movement), within reach of both
     # feet: at most 0.03 m behind the rear foot and 0.16 m behind the front one.
     x_start = max(probe.x1[0] - 0.2 * probe.v1[0] * probe.t_join, rear - 0.03, front - 0.16)
-    x0 = standing_pose(robot, legs, p_R, p_L, com_xy=(x_start, 0.0))
+    x0 = standing_pose(robot, legs, p_R, p_L, com_xy=(x_start, 0.5 * (p_R[1] + p_L[1])))
     kin = robot.kinematics(x0)
     com0 = dynamics.center_of_mass(robot.tree, kin)
     planner = dipm.FootPlacementPlanner(
