@@ -162,8 +162,13 @@ def build_parser(prog: str = "walk") -> argparse.ArgumentParser:
     p.add_argument(
         "--terrain",
         metavar="SPEC",
-        help="the world of both plants (flat); the controller is blind to it. " + _terrain_help(),
+        help="the world of both plants (flat); the controller is told it unless --blind. "
+        + _terrain_help(),
     )
+    p.add_argument(
+        "--blind", action="store_const", const=True, default=None,
+        help="the controller assumes flat ground at z = 0 whatever the terrain",
+    )  # fmt: skip
     p.add_argument(
         "--push",
         action="append",
@@ -209,6 +214,8 @@ def config_from_args(args: argparse.Namespace):
             config.meshcat = args.meshcat
         if args.terrain is not None:
             config.terrain = args.terrain
+        if args.blind is not None:
+            config.blind = args.blind
         for text in args.push or ():
             config.pushes.append(_push_config(text))
         config.validate()

@@ -368,8 +368,9 @@ class WalkConfig:
     # diagram's DynamicsVerifier; 512 = every 0.5 s); 0 = no verifier in the diagram
     verify_every: int = 512
     # the world of both plants: a terrain spec (biped_drake.model.terrain.terrain_from_spec,
-    # e.g. "step:0.02" or "slope:5"); the controller is blind to it (assumes z = 0)
+    # e.g. "step:0.02" or "slope:5"); the controller is told it unless blind
     terrain: str = "flat"
+    blind: bool = False  # the controller assumes flat ground at z = 0 whatever the terrain
     pushes: list[PushConfig] = field(default_factory=list)  # pushes on the robot
     # the command timeline: [{t: 0, velocity: 0.25}, {t: 4, yaw_rate: 0.3}, ...] (steering)
     commands: list[CommandConfig] = field(default_factory=list)
@@ -429,8 +430,17 @@ class WalkConfig:
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ConfigError("verify_every", f"must be an integer >= 0 (plant steps), got {k!r}")
         self.terrain_model()
+        if not isinstance(self.blind, bool):
+            raise ConfigError("blind", f"must be true or false, got {self.blind!r}")
         self._validate_pushes()
         self._validate_commands()
+
+    def known_terrain(self):
+        """Return the Terrain the controller is told (None: blind, or flat ground z = 0)."""
+        from biped_drake.control.footholds import is_flat_ground
+
+        terrain = self.terrain_model()
+        return None if self.blind or is_flat_ground(terrain) else terrain
 
     @property
     def steered(self) -> bool:

@@ -112,7 +112,7 @@ def main(argv=None) -> int:
     v = WalkConfig().gait.velocity
     specs = [s for fam in args.families for s in FAMILIES[fam]]
     runs = [
-        {"plant": args.plant, "duration": args.duration, "terrain": s,
+        {"plant": args.plant, "duration": args.duration, "terrain": s, "blind": True,
          "gait.adaptation": args.adaptation}
         | ({"gait.arm_swing": True} if args.arm_swing else {})
         | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})

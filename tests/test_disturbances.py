@@ -188,7 +188,7 @@ def test_push_and_terrain_flags_reject_bad_values(tmp_path, capsys, argv, text):
 def test_blind_walk_down_a_step_on_both_plants(plant):
     """The terrain reaches both plants: walking blind down a 1 cm step at x = 0.8 m, the soles
     come to rest at the lower tread on either plant (the controller assumes z = 0)."""
-    config = WalkConfig(duration=6.0, terrain="step:-0.01", plant=plant, verify_every=0)
+    config = WalkConfig(duration=6.0, terrain="step:-0.01", blind=True, plant=plant, verify_every=0)
     result = run_walk(config)
     assert result.outcome == "completed", result.reason
     log = result.log

@@ -331,7 +331,10 @@ def test_the_landing_filter_steadies_the_landing_point_on_a_side_slope():
     change, outcome = {}, {}
     for tau in (0.0, 0.02):
         g = GaitConfig(adaptation=True, touchdown="contact", adjust_filter=tau)
-        result = run_walk(WalkConfig(duration=10.0, verify_every=0, gait=g, terrain="side-slope:5"))
+        config = WalkConfig(
+            duration=10.0, verify_every=0, gait=g, terrain="side-slope:5", blind=True
+        )
+        result = run_walk(config)
         plan = result.log["plan"]
         same = plan[1:, PLAN_STEP] == plan[:-1, PLAN_STEP]
         moves = np.linalg.norm(np.diff(plan[:, PLAN_P_LAND][:, :2], axis=0), axis=1)[same]

@@ -116,7 +116,7 @@ def test_the_steps_follow_the_touchdowns_on_blind_steps():
     (Whether these walks then go on is the terrain sweep's measure: README.)"""
     for terrain, sign in (("step:-0.02", +1), ("step:0.02", -1)):
         g = GaitConfig(adaptation=True, touchdown="contact")
-        config = WalkConfig(duration=5.0, verify_every=0, gait=g, terrain=terrain)
+        config = WalkConfig(duration=5.0, verify_every=0, gait=g, terrain=terrain, blind=True)
         result = run_walk(config)
         starts = _starts(result, config)
         durations = np.diff(starts) - (starts[2] - starts[1])  # ticks off the nominal step
@@ -136,7 +136,7 @@ def test_a_blind_step_up_is_walked_on_with_touchdown_by_contact():
     outcomes = {}
     for touchdown in ("time", "contact"):
         g = GaitConfig(adaptation=True, touchdown=touchdown)
-        config = WalkConfig(duration=10.0, verify_every=0, gait=g, terrain="step:0.02")
+        config = WalkConfig(duration=10.0, verify_every=0, gait=g, terrain="step:0.02", blind=True)
         outcomes[touchdown] = run_walk(config)
     assert outcomes["time"].outcome == "fell"
     assert outcomes["contact"].outcome == "completed"

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import require_tool
 from pydrake.geometry import Meshcat
+from pydrake.math import RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
@@ -294,12 +295,13 @@ def test_draw_footholds_draws_each_planned_step_and_grows_the_ground(robot, mesh
     """Each planned foothold is one object under /drake/biped_footholds; the ground extent
     grows to hold them with 1 m to spare; malformed footholds are a ValueError."""
     P = np.array([[0.0, 0.0, 0.0], [0.3, 2.0, 0.0], [6.5, -0.1, 0.0]])
-    extent = draw_footholds(meshcat, robot, P, [0.0, 0.5, -0.2])
+    R = np.array([RotationMatrix.MakeZRotation(a).matrix() for a in (0.0, 0.5, -0.2)])
+    extent = draw_footholds(meshcat, robot, P, R)
     for k in range(3):
         assert meshcat.HasPath(f"/drake/biped_footholds/{k}")
     assert extent == ((-1.0, 7.5), (-1.5, 3.0))
     with pytest.raises(ValueError, match="footholds"):
-        draw_footholds(meshcat, robot, P, [0.0, 0.5])
+        draw_footholds(meshcat, robot, P, R[:2])
 
 
 def test_bad_arguments_are_clear_errors(robot, meshcat, tmp_path):

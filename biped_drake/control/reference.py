@@ -18,6 +18,7 @@ from biped_drake.control import dipm, steering
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_COP,
+    PLAN_P_LAND,
     PLAN_P_STANCE,
     PLAN_P_SWING0,
     PLAN_START,
@@ -38,6 +39,7 @@ class WalkingReference:
         p_WCm0,
         z_c: float,
         follow_ground: bool = False,
+        lowest_foot: bool = False,
     ):
         self.gait = gait
         self._steered = isinstance(gait, steering.SteeredGait)
@@ -47,6 +49,11 @@ class WalkingReference:
         # With touchdown by contact: the COM height z_c above the ground the feet stand on,
         # blended over each step from the previous stance sole's height to the new one.
         self.follow_ground = bool(follow_ground)
+        # Known terrain: z_c above the lower of the two soles that support the step's ends,
+        # blended from min(previous stance, stance) to min(stance, landing) over each step:
+        # the COM goes down before a step down (the leg reaches the lower tread) and up once
+        # both feet stand on the higher one.
+        self.lowest_foot = bool(lowest_foot)
         self.p0 = np.asarray(p_WCm0, dtype=float)[:2].copy()
         self.t0 = schedule.start_time
         # The initial movement joins the gait orbit in the middle of step -1 (the COM then
@@ -135,6 +142,8 @@ class WalkingReference:
         p[2] = self.z_c
         if self.follow_ground:
             z0, z1 = plan[PLAN_P_SWING0][2], plan[PLAN_P_STANCE][2]
+            if self.lowest_foot:
+                z0, z1 = min(z0, z1), min(z1, plan[PLAN_P_LAND][2])
             T = self.schedule.step_period
             s, ds, dds = smoothstep(tau / T)
             p[2] += z0 + (z1 - z0) * s

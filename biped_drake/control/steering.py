@@ -25,7 +25,7 @@ straight constant command gives `PeriodicGait`'s orbit; a change of command is p
 is rotation invariant, so the DIPM feeds back in W; its clamps act in the heading frame
 (`dipm.FootPlacementPlanner`). Frames: positions in W [m], yaw about world z [rad].
 
-Imports: numpy, biped_drake.control.dipm.
+Imports: numpy, biped_drake.control (dipm, footholds).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_drake.control import dipm
+from biped_drake.control import dipm, footholds
 
 __all__ = ["MARGIN", "Command", "SteeredGait", "step_commands", "yaw_matrix"]
 
@@ -83,11 +83,15 @@ class SteeredGait:
 
     omega [1/s], T [s], t0 [s] (start of step 0), step_width w [m], first_support "right" or
     "left", ramp_steps (the start-up ramp), commands (K, 3) [v, v_y, w] of steps 0..K-1
-    (`step_commands`; later steps keep the last). Steps -MARGIN/2 .. K + MARGIN/2 may be
-    queried.
+    (`step_commands`; later steps keep the last), terrain: a known Terrain (None: flat
+    ground) on which each foothold is moved to where a sole of half sizes sole (d_x, d_y)
+    [m] stands (`footholds.snap_foothold`). Steps -MARGIN/2 .. K + MARGIN/2 may be queried.
     """
 
-    def __init__(self, omega, T, t0, step_width, first_support, ramp_steps, commands):
+    def __init__(
+        self, omega, T, t0, step_width, first_support, ramp_steps, commands, terrain=None,
+        sole=(0.1, 0.05),
+    ):  # fmt: skip
         self.omega = dipm._scalar("omega", omega, positive=True)
         self.T = dipm._scalar("T", T, positive=True)
         self.t0 = dipm._scalar("t0", t0)
@@ -119,6 +123,17 @@ class SteeredGait:
         sigma = self._sigma0 * (1 - 2 * (ks % 2))
         half = 0.5 * self.step_width + 0.5 * np.abs(vy * self.T)
         g = 0.5 * (C[:-1] + C[1:]) + (sigma * half)[:, None] * np.stack([-s, c], axis=-1)
+        # Known terrain: each foothold moved along its sole's x to where the sole stands on
+        # one plane (footholds.snap_foothold); its height and normal kept for the plan.
+        self.terrain = terrain
+        self._z, self._normal = np.zeros(len(ks)), np.tile([0.0, 0.0, 1.0], (len(ks), 1))
+        if terrain is not None:  # in order: a moved foothold moves the later ones with it
+            shift = np.zeros(2)
+            for i in range(len(ks)):
+                want = g[i] + shift
+                stand = footholds.snap_foothold(terrain, want, phi[i], *sole)
+                g[i], self._z[i], self._normal[i] = stand.p[:2], stand.p[2], stand.normal
+                shift += g[i] - want
         a = math.exp(-self.omega * self.T)
         xi = np.empty_like(g)  # divergent component at each step start, backward
         xi[-1] = g[-1]
@@ -156,6 +171,12 @@ class SteeredGait:
     def foothold(self, k) -> np.ndarray:
         """Return the commanded support point g_k (2,) of step k in W [m]."""
         return self._g[self._index(k)].copy()
+
+    def stand(self, k) -> tuple[np.ndarray, np.ndarray]:
+        """Return step k's commanded sole centre (3,) [m] on the ground and the ground's
+        unit normal there (3,), W (z = 0 and vertical without a known terrain)."""
+        i = self._index(k)
+        return np.r_[self._g[i], self._z[i]], self._normal[i].copy()
 
     def foot_yaw(self, k) -> float:
         """Return phi_k [rad]: the yaw of step k's stance sole (the heading at mid step)."""

@@ -25,6 +25,9 @@ import numpy as np
 from biped_drake._jit import kernel
 
 __all__ = [
+    "CLEARANCE_PHASES",
+    "clearance_phase",
+    "clearance_swing",
     "swing_acceleration",
     "swing_kernel",
     "swing_position",
@@ -129,3 +132,47 @@ def swing_extension(late: float, speed: float) -> tuple[float, float]:
     tau = max(float(late), 0.0)
     r = EXTENSION_RISE
     return speed * tau * tau / (tau + r), speed * tau * (tau + 2.0 * r) / (tau + r) ** 2
+
+
+# Phases of the clearance swing (known terrain): the rise ends, the horizontal move starts
+# and ends, the descent starts (fractions of the swing).
+CLEARANCE_PHASES = (0.4, 0.15, 0.85, 0.6)
+
+
+def _quintic_step(r: float) -> tuple[float, float]:
+    """Return (S, dS/dr) of S(r) = 10 r^3 - 15 r^4 + 6 r^5 for r clipped to [0, 1]."""
+    r = min(max(r, 0.0), 1.0)
+    return r * r * r * (10.0 + r * (-15.0 + 6.0 * r)), 30.0 * r * r * (1.0 - r) ** 2
+
+
+def clearance_phase(m: float) -> tuple[float, float]:
+    """Return (s, ds/dm) of the clearance swing's horizontal progress at phase m in [0, 1]
+    (the sole turns onto its landing's slope along it)."""
+    _, x0, x1, _ = CLEARANCE_PHASES
+    s, ds = _quintic_step((m - x0) / (x1 - x0))
+    return s, ds / (x1 - x0)
+
+
+def clearance_swing(p_start, p_end, top: float, m: float, duration: float, p_end_rate=None):
+    """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m of a
+    swing over known ground (extension of Eqs 43-44): the foot rises to the height top [m]
+    (the highest ground under its path plus the swing height), moves across while up, and
+    descends onto p_end; each part a quintic step (zero speed and acceleration at its ends)
+    over CLEARANCE_PHASES. p_end_rate (2,) [m/s]: the landing point's velocity (a step
+    adjustment), as in `swing_reference`."""
+    up, x0, x1, down = CLEARANCE_PHASES
+    p0, p1 = np.asarray(p_start, float), np.asarray(p_end, float)
+    s, ds = _quintic_step((m - x0) / (x1 - x0))
+    p = p0 + s * (p1 - p0)
+    v = ds / (x1 - x0) * (p1 - p0)
+    if m < down:
+        r, dr = _quintic_step(m / up)
+        p[2], v[2] = p0[2] + r * (top - p0[2]), dr / up * (top - p0[2])
+    else:
+        r, dr = _quintic_step((m - down) / (1.0 - down))
+        p[2], v[2] = top + r * (p1[2] - top), dr / (1.0 - down) * (p1[2] - top)
+    v /= duration
+    if p_end_rate is not None:
+        rate = np.asarray(p_end_rate, float)
+        v[: rate.shape[0]] += s * rate
+    return p, v

@@ -99,17 +99,27 @@ def _draw_footprints(ax, L, size) -> None:
         )
 
 
-def plot_path(log, path, *, size=SOLE_SIZE) -> Path:
-    """Return path, where the top view of a steered walk is saved (x, y [m]): the footprints,
-    the COM and its commanded path, and the body's heading against the command each second."""
+def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
+    """Return path, where the top view of a planned walk (steered, or over known terrain) is
+    saved (x, y [m]): the footprints, the COM and its commanded path, the body's heading
+    against the command each second, and the terrain's height contours [m] when given."""
     from matplotlib.patches import Patch
 
     L = check_log(log)
     t, com, ref, psi = L["t"], L["com"], L["com_ref"], L["heading_ref"]
     A = L["x"][:, 3:12]
     yaw = np.arctan2(A[:, 3], A[:, 0])  # the base's yaw: A_B[1, 0], A_B[0, 0]
-    fig = _figure(figsize=(7, 7))
+    points = np.concatenate([L["foot_right"][:, :2], L["foot_left"][:, :2], com[:, :2]])
+    lo, hi = points.min(axis=0) - 0.3, points.max(axis=0) + 0.3
+    ratio = (hi[0] - lo[0]) / (hi[1] - lo[1])  # the figure's shape follows the path's
+    fig = _figure(figsize=(10, float(np.clip(10 / ratio + 1.0, 3.5, 10))))
     ax = fig.add_subplot()
+    if terrain is not None:  # the ground's height under the walk, shaded
+        X, Y = np.meshgrid(np.linspace(lo[0], hi[0], 241), np.linspace(lo[1], hi[1], 241))
+        Z = terrain.height(np.stack([X, Y], axis=-1))
+        if np.ptp(Z) > 1e-6:
+            shade = ax.contourf(X, Y, Z, levels=12, cmap="Greys", alpha=0.5)
+            fig.colorbar(shade, ax=ax, label="ground height [m]", shrink=0.8)
     _draw_footprints(ax, L, size)
     ax.plot(ref[:, 0], ref[:, 1], color="tab:green", lw=1.0, label="commanded COM")
     ax.plot(com[:, 0], com[:, 1], color="k", lw=1.0, ls="--", label="COM")
@@ -132,10 +142,14 @@ def plot_path(log, path, *, size=SOLE_SIZE) -> Path:
     ax.autoscale_view()
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("Path of the steered walk (top view)")
+    ax.set_title("Path of the walk: steered, over the ground it knows (top view)")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def _plot_path_over(L, path, terrain) -> Path:
+    return plot_path(L, path, terrain=terrain)
 
 
 def _inset_window(L) -> tuple[float, float]:
@@ -463,9 +477,10 @@ _ORDER = ("zmp.png", "com.png", "forces.png", "path.png", "snapshots.png")  # wr
 _COST = {"snapshots.png": 4.0, "com.png": 3.0, "zmp.png": 1.5, "path.png": 1.5, "forces.png": 1.0}
 
 
-def write_figures(log, out_dir, robot=None, *, workers=None) -> list[Path]:
-    """Return the paths of zmp.png, com.png, forces.png (path.png for a steered walk,
-    snapshots.png given the robot) written.
+def write_figures(log, out_dir, robot=None, *, workers=None, terrain=None) -> list[Path]:
+    """Return the paths of zmp.png, com.png, forces.png (path.png for a planned walk: steered
+    or over the known terrain, whose contours it draws; snapshots.png given the robot)
+    written.
 
     The figures are drawn in workers processes (forked; default: default_workers(), one per
     figure up to the cores; 1, or where fork is unavailable: in this process, one after the
@@ -480,7 +495,7 @@ def write_figures(log, out_dir, robot=None, *, workers=None) -> list[Path]:
         ("forces.png", plot_forces, (L, out / "forces.png")),
     ]
     if "heading_ref" in L:  # a steered walk: its path from above
-        jobs.append(("path.png", plot_path, (L, out / "path.png")))
+        jobs.append(("path.png", _plot_path_over, (L, out / "path.png", terrain)))
     failed = []  # [(figure name, exception)]
     if robot is not None:
         from biped_drake.report.snapshots import draw_snapshots, snapshot_panels

@@ -9,7 +9,8 @@ Input is the log dict of DESIGN's results folder, sampled every control period (
     Optional: foot_yaw_right, foot_yaw_left (T,) sole yaw about world z [rad] (default 0);
     contact (T,) the raw contact codes; tilt, com_height, body_clearance, foot_penetration (T,) and
     com_height_nominal (the FallMonitor's signals); dynamics_error (T, 4) (the verifier's);
-    heading_ref (T,) the commanded heading of a steered walk [rad] (`heading_metrics`).
+    heading_ref (T,) the commanded heading of a steered walk [rad] (`heading_metrics`);
+    cop_right, cop_left (T, 2) each sole's centre of pressure in its frame [m] (`sole_cop`).
 
 One definition each, used by the run, the report, the benchmarks and the sweeps: `zmp`
 (the zero moment point of foot wrenches on a plane, paper Fig. 8), `zmp_margins` (its signed
@@ -36,6 +37,7 @@ __all__ = [
     "SUPPORT_LOAD",
     "check_log",
     "compute_metrics",
+    "cop_margins",
     "fall_mask",
     "fall_reason",
     "fall_signals",
@@ -45,6 +47,7 @@ __all__ = [
     "plain",
     "polygon_margin",
     "runs",
+    "sole_cop",
     "sole_corners",
     "support_polygon_points",
     "tilt_deg",
@@ -209,6 +212,36 @@ def zmp_margins(log, size=SOLE_SIZE) -> np.ndarray:
     return out
 
 
+def sole_cop(R_WS, wrench) -> np.ndarray:
+    """Return the centre of pressure (..., 2) [m] of a sole's wrench [f, n] (..., 6) (W, n
+    about the sole centre) in the sole frame S (x forward, y left, from its centre): the
+    point of the sole's plane about which the moment is along its normal; NaN where the
+    normal force is not positive. R_WS (..., 3, 3)."""
+    R = np.asarray(R_WS, dtype=float)
+    w = np.asarray(wrench, dtype=float)
+    f_S = np.einsum("...ji,...j->...i", R, w[..., :3])
+    n_S = np.einsum("...ji,...j->...i", R, w[..., 3:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cop = np.stack([-n_S[..., 1], n_S[..., 0]], axis=-1) / f_S[..., 2:3]  # z x n / f_z
+    return np.where(f_S[..., 2:3] > 0.0, cop, np.nan)
+
+
+def cop_margins(log, size=SOLE_SIZE) -> np.ndarray:
+    """Return the signed distance [m] (T,) of the centre of pressure of the one sole in
+    contact (log cop_right, cop_left (T, 2), `sole_cop`) to that sole's edges, + inside;
+    NaN where both soles or none touch (log['contact'] if logged, else log['support']).
+    It is the support check of single support on any ground (a tilted sole included);
+    on level ground it equals `zmp_margins` (to the soles' penetration times f_xy / f_z)."""
+    L = check_log(log)
+    half = 0.5 * np.asarray(size, dtype=float)
+    codes = _contact_codes(L)
+    out = np.full(L["t"].shape[0], np.nan)
+    for code, side in ((RIGHT, "right"), (LEFT, "left")):
+        rows = codes == code
+        out[rows] = np.min(half - np.abs(L[f"cop_{side}"][rows]), axis=-1)
+    return out
+
+
 # --- gait events ------------------------------------------------------------------------------
 
 
@@ -364,6 +397,9 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
         the first lift-off and end inside the log; double_support_phases: their number;
       zmp_margin_min [m]: min over samples with support != 3 of the ZMP's signed distance to
         the support polygon boundary (+ inside); zmp_outside_fraction of those samples;
+      cop_margin_min [m] (logs with cop_right, cop_left): min over single-contact samples of
+        the sole's centre of pressure's distance to its edges (`cop_margins`; exact on a
+        tilted sole, where the ZMP on a level plane is not the centre of pressure);
       com_rms_error [m]: RMS over the window of the horizontal (x, y) COM error |com - com_ref|;
         com_rms_error_x, com_rms_error_y [m] per axis;
       lateral_drift [m]: mean COM y over the window minus the initial COM y (signed, + left);
@@ -388,6 +424,9 @@ def compute_metrics(log, wall_time: float | None = None, *, window: float = 5.0,
 
     m.update(_gait_metrics(t, s))
 
+    if "cop_right" in L and "cop_left" in L:  # the one sole's centre of pressure
+        cops = cop_margins(L, size)
+        m["cop_margin_min"] = float(np.nanmin(cops)) if np.any(np.isfinite(cops)) else None
     margins = zmp_margins(L, size)
     has = ~np.isnan(margins)
     m["zmp_margin_min"] = float(margins[has].min()) if np.any(has) else None

@@ -81,6 +81,7 @@ def summary_table(metrics: dict, config=None, outcome: dict | None = None) -> st
             f"{PAPER['double_support_mean']:.2f}",
         ),
         ("min ZMP margin [m]", _fmt(m.get("zmp_margin_min"), ".4f"), "-", "> 0 (Fig. 8)"),
+        ("min CoP margin, one sole [m]", _fmt(m.get("cop_margin_min"), ".4f"), "> 0", "-"),
         ("COM RMS error (x, y) [m]", _fmt(m.get("com_rms_error"), ".4f"), "-", "-> 0 (Fig. 9)"),
         ("lateral drift [m]", _fmt(m.get("lateral_drift"), "+.3f"), "0", "-"),
         ("max body tilt [deg]", _fmt(m.get("max_tilt_deg"), ".1f"), f"< {FALL_TILT_DEG:g}", "-"),
@@ -117,7 +118,8 @@ def summary_table(metrics: dict, config=None, outcome: dict | None = None) -> st
     if config is not None and hasattr(config, "terrain"):
         world = str(config.terrain)
         if world != "flat":
-            world += " (controller blind: assumes z = 0)"
+            blind = getattr(config, "blind", True)
+            world += " (controller blind: assumes z = 0)" if blind else " (known)"
         rows.insert(1, ("terrain", world, "-", "flat"))
         pushes = getattr(config, "pushes", [])
         if pushes:

@@ -506,9 +506,9 @@ def add_visualization(
     collision geometry (hidden by default, toggled in Meshcat's menu). robot_alpha in
     (0, 1]: opacity of the robot (< 1 shows the COM sphere and force arrows inside it; adds
     Meshcat's alpha slider). model_file: the model to draw (default: the robot's own file).
-    footholds: (positions (K, 3) [m], yaws (K,) [rad]) of the planned steps, W (a steered
-    walk's commanded footholds), drawn as outlines on the ground; the ground is drawn out
-    to cover them.
+    footholds: (sole centres (K, 3) [m], orientations (K, 3, 3)) of the planned steps, W (a
+    steered walk's or known terrain's commanded footholds), drawn as thin soles on the
+    ground; the ground is drawn out to cover them.
     """
     if not isinstance(meshcat, Meshcat):
         raise TypeError(
@@ -569,21 +569,24 @@ def add_visualization(
     )
 
 
-def draw_footholds(meshcat: Meshcat, robot, positions, yaws, extent=GROUND_EXTENT):
-    """Draw the planned footholds (positions (K, 3) [m], yaws (K,) [rad], W) as thin grey
-    soles under `{MARKERS}_footholds`; return extent ((x_min, x_max), (y_min, y_max)) [m]
-    grown to hold them with 1 m to spare."""
+def draw_footholds(meshcat: Meshcat, robot, positions, rotations, extent=GROUND_EXTENT):
+    """Draw the planned footholds (sole centres (K, 3) [m] and orientations R_WS (K, 3, 3),
+    W) as thin grey soles under `{MARKERS}_footholds`; return extent ((x_min, x_max),
+    (y_min, y_max)) [m] grown to hold them with 1 m to spare."""
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
-    psi = np.asarray(yaws, dtype=float).reshape(-1)
-    if psi.shape[0] != P.shape[0] or not (np.all(np.isfinite(P)) and np.all(np.isfinite(psi))):
-        raise ValueError(f"footholds must be finite (K, 3) positions and (K,) yaws, got {P.shape}")
+    R = np.asarray(rotations, dtype=float)
+    if R.shape != (P.shape[0], 3, 3) or not (np.all(np.isfinite(P)) and np.all(np.isfinite(R))):
+        raise ValueError(
+            f"footholds must be finite (K, 3) positions and (K, 3, 3) rotations, got {P.shape}"
+            f" and {R.shape}"
+        )
     path = f"{MARKERS}_footholds"
     meshcat.Delete(path)
     foot = robot.feet[0]
     box = Box(2 * foot.half_length, 2 * foot.half_width, 0.002)
     for k in range(P.shape[0]):
         meshcat.SetObject(f"{path}/{k}", box, Rgba(0.15, 0.15, 0.15, 0.25))
-        X = RigidTransform(RotationMatrix.MakeZRotation(float(psi[k])), P[k] + [0.0, 0.0, 0.001])
+        X = RigidTransform(RotationMatrix(R[k]), P[k] + 0.001 * R[k][:, 2])
         meshcat.SetTransform(f"{path}/{k}", X)
     (x0, x1), (y0, y1) = np.asarray(extent, dtype=float).reshape(2, 2)
     if P.shape[0]:

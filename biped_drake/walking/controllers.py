@@ -34,6 +34,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from biped_drake._jit import kernel
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
+from biped_drake.control.footholds import clearance_height, surface_frame
 from biped_drake.control.plan import (
     PLAN_LAND_RATE,
     PLAN_P_LAND,
@@ -49,15 +50,23 @@ from biped_drake.control.plan import (
 from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
 from biped_drake.control.steering import yaw_matrix
-from biped_drake.control.swing import swing_extension, swing_reference
+from biped_drake.control.swing import (
+    clearance_phase,
+    clearance_swing,
+    swing_extension,
+    swing_reference,
+)
 from biped_drake.control.whole_body import WholeBodyForceControl
 from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule, TickPhases, smoothstep
 from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.legs import Leg, solve_leg_ik_velocity
 from biped_drake.model.robot import RobotModel
+from biped_drake.rotation import rodrigues, rotation_log
 
 _log = logging.getLogger(__name__)
+
+CLEARANCE_MARGIN = 0.03  # [m] ground this far beyond the sole's ends counts under its swing
 
 
 @kernel
@@ -257,9 +266,13 @@ class LegController(_UpperLayer):
         arm_swing: ArmSwing | None = None,
         clock: StepClock | None = None,
         extension_speed: float = 0.0,
+        terrain=None,
     ):
         super().__init__()
         self.robot, self.legs, self.schedule = robot, legs, schedule
+        # the known terrain (None: flat): swings over its heights, soles along its normals
+        self.terrain = terrain
+        self._swing_plan = (None, None)  # (the plan's step and landing, its swing over terrain)
         self.arm_swing = arm_swing
         self.rs = RobotState(robot)
         self.N = robot.num_joints
@@ -319,10 +332,17 @@ class LegController(_UpperLayer):
         if plan is None:
             plan = self.plan_port.Eval(context)
         swing = self.legs[other(int(plan[PLAN_STANCE]))]
-        p_ref, v_ref = swing_reference(
-            plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
-            self.schedule.swing_duration, plan[PLAN_LAND_RATE],
-        )  # fmt: skip
+        over = self._over_terrain(plan, swing) if self.terrain is not None else None
+        if over is None:  # Eqs 43-44
+            p_ref, v_ref = swing_reference(
+                plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
+                self.schedule.swing_duration, plan[PLAN_LAND_RATE],
+            )  # fmt: skip
+        else:  # rise over the known ground, then across and down
+            p_ref, v_ref = clearance_swing(
+                plan[PLAN_P_SWING0], plan[PLAN_P_LAND], over[0], m,
+                self.schedule.swing_duration, plan[PLAN_LAND_RATE],
+            )  # fmt: skip
         if late > 0.0:  # touchdown by contact, late: the foot goes on down
             depth, rate = swing_extension(late, self.extension_speed)
             p_ref[2] -= depth
@@ -336,7 +356,12 @@ class LegController(_UpperLayer):
         V_ref[3:] = v_ref
         R_ref = self._eye
         _, yaw0, yaw1 = plan[PLAN_YAW]
-        if yaw0 != 0.0 or yaw1 != 0.0:  # a steered gait: the sole turns as Eq 43 moves it
+        if over is not None and over[1] is not None:  # the sole turns onto the landing's slope
+            R0, rot = over[1]
+            s, ds = clearance_phase(m)
+            R_ref = rodrigues(s * rot) @ R0
+            V_ref[:3] = ds * rot / self.schedule.swing_duration
+        elif yaw0 != 0.0 or yaw1 != 0.0:  # a steered gait: the sole turns as Eq 43 moves it
             s, ds = 0.5 * (1.0 - math.cos(math.pi * m)), 0.5 * math.pi * math.sin(math.pi * m)
             R_ref = yaw_matrix(yaw0 + s * (yaw1 - yaw0))
             V_ref[2] = ds * (yaw1 - yaw0) / self.schedule.swing_duration
@@ -355,6 +380,28 @@ class LegController(_UpperLayer):
         new[3 * N] = t
         self._swing_arms(context, t, new, x, v)
         ref.SetFromVector(new)
+
+    def _over_terrain(self, plan, swing: Leg):
+        """Return the swing over the known terrain of this plan, or None where Eqs 43-44 do
+        (level ground between the soles): (top [m], None or (R_WS at lift-off, the rotation
+        vector [rad] from it to the landing's sole frame, W)). Cached per step and landing."""
+        key = (plan[PLAN_STEP], *plan[PLAN_P_LAND], *plan[PLAN_P_SWING0])
+        if self._swing_plan[0] == key:
+            return self._swing_plan[1]
+        p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
+        reach = swing.foot.half_length + CLEARANCE_MARGIN
+        ground = clearance_height(self.terrain, p0, p1, reach)
+        n0, n1 = self.terrain.normal(np.stack([p0[:2], p1[:2]]))
+        level = abs(p1[2] - p0[2]) < 1e-3 and ground < max(p0[2], p1[2]) + 1e-3
+        tilted = n0[2] < 1.0 - 1e-9 or n1[2] < 1.0 - 1e-9
+        over = None
+        if not level or tilted:
+            _, yaw0, yaw1 = plan[PLAN_YAW]
+            R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
+            top = max(ground, p0[2], p1[2]) + self.swing_height
+            over = (top, (R0, rotation_log(R1 @ R0.T)))
+        self._swing_plan = (key, over)
+        return over
 
     def _swing_arms(self, context, t, new, x=None, v=None) -> None:
         """new <- the shoulders' references of the arm swing (none without one)."""

@@ -24,8 +24,10 @@ from pydrake.systems.primitives import LogVectorOutput
 from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
+from biped_drake.control.footholds import surface_frame
 from biped_drake.control.plan import StepClock
 from biped_drake.control.posture import PostureGains
+from biped_drake.control.steering import SteeredGait
 from biped_drake.control.step_adjust import StepLimits
 from biped_drake.control.step_mpc import StepPlacement
 from biped_drake.model.robot import RobotModel
@@ -153,14 +155,18 @@ def _touchdown(config: WalkConfig, setup: WalkingSetup) -> Touchdown | None:
 
 
 def _planned_footholds(config: WalkConfig, setup: WalkingSetup):
-    """Return (positions (K, 3) [m], yaws (K,) [rad]) of a steered walk's commanded
-    footholds of the steps that start within the run (None for the paper's walk)."""
-    if not config.steered:
+    """Return (positions (K, 3) [m], orientations (K, 3, 3)) of the commanded footholds
+    of a planned walk (steered, or over known terrain) whose steps start within the run
+    (None for the paper's walk)."""
+    gait = setup.gait
+    if not isinstance(gait, SteeredGait):
         return None
-    s, gait = setup.schedule, setup.gait
+    s = setup.schedule
     K = max(int((config.duration - s.start_time) / s.step_period) + 2, 0)
-    P = np.array([np.r_[gait.foothold(k), 0.0] for k in range(K)]).reshape(-1, 3)
-    return P, np.array([gait.foot_yaw(k) for k in range(K)])
+    stands = [gait.stand(k) for k in range(K)]
+    P = np.array([p for p, _ in stands]).reshape(-1, 3)
+    R = [surface_frame(n, gait.foot_yaw(k)) for k, (_, n) in enumerate(stands)]
+    return P, np.array(R).reshape(-1, 3, 3)
 
 
 def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
@@ -178,6 +184,8 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             disturbance_gain=config.gait.disturbance_gain,
             adjustment=_step_adjustment(config, setup),
             touchdown=touchdown,
+            terrain=setup.terrain,
+            cop_limit=config.gait.cop_offset,
         )  # fmt: skip
     )
     planner.set_name("footstep_planner")
@@ -216,6 +224,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             arm_swing=ArmSwing(robot, setup.legs, setup.x0) if config.gait.arm_swing else None,
             clock=clock,
             extension_speed=touchdown.extension_speed if touchdown is not None else 0.0,
+            terrain=setup.terrain,
         )  # fmt: skip
     )
     legs.set_name("leg_controller")

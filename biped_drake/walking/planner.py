@@ -18,6 +18,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake.control import dipm
+from biped_drake.control.footholds import snap_foothold
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_COP,
@@ -79,8 +80,14 @@ class FootstepPlanner(LeafSystem):
         disturbance_gain: float = 0.0,
         adjustment: StepAdjustment | None = None,
         touchdown: Touchdown | None = None,
+        terrain=None,
+        cop_limit: float = 0.0,
     ):
         super().__init__()
+        # the known terrain (None: flat at ground_height): landings where a sole stands, the
+        # move answered by the step's pivot up to cop_limit [m] (the ankle strategy)
+        self.terrain, self.cop_limit = terrain, float(cop_limit)
+        self._sole = (legs[LEFT].foot.half_length, legs[LEFT].foot.half_width)
         if not 0.0 <= disturbance_gain < 1.0:
             raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
         self.disturbance_gain = float(disturbance_gain)
@@ -201,7 +208,9 @@ class FootstepPlanner(LeafSystem):
                 p_c[:2], v_c[:2] = xy, vxy
         p_st = self.robot.foot_pose(kin, self.legs[stance].foot)[1].copy()
         p_sw = self.robot.foot_pose(kin, self.legs[other(stance)].foot)[1].copy()
-        if not contact:  # the paper's: the ground is at ground_height
+        if self.terrain is not None:  # the known ground under the soles
+            p_st[2], p_sw[2] = self.terrain.height(np.stack([p_st[:2], p_sw[:2]]))
+        elif not contact:  # the paper's: the ground is at ground_height
             p_st[2] = p_sw[2] = self.ground_height
         # else the soles where they are: the next landing expected at the stance's height
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
@@ -244,6 +253,18 @@ class FootstepPlanner(LeafSystem):
             sagittal = self.adjustment.sagittal
             if sagittal is not None:  # and in x, with the disturbance estimate predicted
                 land[0], cop[0] = sagittal.solve(step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0])
+        z_land = p_st[2] if contact else self.ground_height
+        if self.terrain is not None:  # moved to where the sole stands (footholds.snap_foothold)
+            gait = self.planner.gait
+            yaw, planned = gait.foot_yaw(step + 1), gait.foothold(step + 1) + shift
+            stand = snap_foothold(self.terrain, land, yaw, *self._sole, toward=planned)
+            # The DIPM's landing moved by delta to where the sole stands: the pivot of this
+            # step moved by c carries the COM's divergent component there too (Eq 37 about
+            # p_g + c: d xi(k+1) / dc = 1 - e^(omega T)), within the sole's cop_limit.
+            delta = stand.p[:2] - land
+            gain = 1.0 - math.exp(self.planner.omega * self.schedule.step_period)
+            cop = np.clip(cop + delta / gain, -self.cop_limit, self.cop_limit)
+            land, z_land = stand.p[:2], stand.p[2]
         plan = np.zeros(PLAN_SIZE)
         plan[PLAN_X3] = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1).ravel()
         plan[PLAN_U] = land
@@ -251,7 +272,7 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_SHIFT] = shift
         plan[PLAN_STEP], plan[PLAN_STANCE] = step, stance
         plan[PLAN_P_STANCE], plan[PLAN_P_SWING0] = p_st, p_sw
-        plan[PLAN_P_LAND] = [land[0], land[1], p_st[2] if contact else self.ground_height]
+        plan[PLAN_P_LAND] = [land[0], land[1], z_land]
         plan[PLAN_COM0] = np.r_[p_c, v_c]
         plan[PLAN_COP] = cop
         plan[PLAN_START] = n + 1
@@ -308,6 +329,8 @@ class FootstepPlanner(LeafSystem):
             return
         plan = old.copy()
         plan[PLAN_P_LAND.start : PLAN_P_LAND.start + 2] = land
+        if self.terrain is not None:  # the known ground under the moved landing point
+            plan[PLAN_P_LAND.start + 2] = float(self.terrain.height(land))
         # The landing point's velocity over this control period, fed forward by the legs.
         plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)

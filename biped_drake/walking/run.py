@@ -30,7 +30,7 @@ from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.robot import RobotModel
 from biped_drake.report.figures import FigureWorkers
-from biped_drake.report.metrics import SUPPORT_LOAD, zmp
+from biped_drake.report.metrics import SUPPORT_LOAD, sole_cop, zmp
 from biped_drake.viz.meshcat import make_meshcat
 from biped_drake.walking.diagram import WalkingDiagram, build_walking_diagram
 
@@ -284,7 +284,12 @@ def write_run(
     if visualization is not None:
         steps.append(lambda: visualization.save_replay(out / "replay.html"))
     if figures:
-        steps.append(lambda: report.write_figures(result.log, out, robot, workers=figure_workers))
+        known = config.known_terrain() if hasattr(config, "known_terrain") else None
+        steps.append(
+            lambda: report.write_figures(
+                result.log, out, robot, workers=figure_workers, terrain=known
+            )
+        )
     for write in steps:
         if stop.count > before:
             break
@@ -333,11 +338,13 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
     com_ref = setup.reference.commands(t)[0]
     feet = {RIGHT: np.empty((T, 3)), LEFT: np.empty((T, 3))}
     yaw = {RIGHT: np.empty(T), LEFT: np.empty(T)}  # sole yaw about world z [rad]
+    R_feet = {RIGHT: np.empty((T, 3, 3)), LEFT: np.empty((T, 3, 3))}  # R_WS
     for i in range(T):
         kin = robot.kinematics(X[i])
         com[i] = dynamics.center_of_mass(robot.tree, kin)
         for side, leg in setup.legs.items():
             R_WS, feet[side][i] = robot.foot_pose(kin, leg.foot)
+            R_feet[side][i] = R_WS
             yaw[side][i] = np.arctan2(R_WS[1, 0], R_WS[0, 0])
     order = [f.name for f in robot.feet]
     iR = order.index(setup.legs[RIGHT].foot.name)
@@ -385,6 +392,8 @@ def collect_log(wd: WalkingDiagram, root_context) -> dict:
         "foot_left": feet[LEFT],
         "foot_yaw_right": yaw[RIGHT],
         "foot_yaw_left": yaw[LEFT],
+        "cop_right": sole_cop(R_feet[RIGHT], wR),  # in each sole's frame [m]
+        "cop_left": sole_cop(R_feet[LEFT], wL),
         "support": support,
         "contact": contact,
         "plan": logs["plan"].data().T,

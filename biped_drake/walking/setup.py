@@ -52,6 +52,7 @@ class WalkingSetup:
     z_c: float
     inertia: np.ndarray
     initial_plan: np.ndarray
+    terrain: object = None  # the Terrain the controller is told (None: flat ground z = 0)
 
 
 FOOT_CLEARANCE = 0.01  # [m] the least lateral gap between the two soles
@@ -102,14 +103,17 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
 
     # Initial stance = the gait's double-support stance at t0: the stance foot of step 0 at
     # its command p_g(0), the other foot at p_g(-1) (step -1's pivot, half a ramped step back).
-    if config.steered:  # a command timeline (control.steering)
+    known = config.known_terrain()  # the terrain the controller is told (None: flat/blind)
+    if config.steered or known is not None:  # planned footholds (control.steering)
         n_steps = int(np.ceil(2.0 * config.duration / T)) + 8  # early touchdowns included
         commands = steering.step_commands(
             config.command_timeline(), schedule.start_time, T, n_steps
         )
+        foot = legs[RIGHT].foot
         gait = steering.SteeredGait(
-            omega, T, schedule.start_time, w, g.first_support, g.ramp_steps, commands
-        )
+            omega, T, schedule.start_time, w, g.first_support, g.ramp_steps, commands,
+            terrain=known, sole=(foot.half_length, foot.half_width),
+        )  # fmt: skip
         ahead, behind = gait.foothold(0), gait.foothold(-1)
         p_first, p_other = np.r_[ahead, 0.0], np.r_[behind, 0.0]
     else:
@@ -132,8 +136,10 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
         lateral_width=(0.5 * w, 3.0 * w),
     )  # fmt: skip
     reference = WalkingReference(
-        gait, schedule, com0, z_c, follow_ground=config.gait.touchdown == "contact"
-    )
+        gait, schedule, com0, z_c,
+        follow_ground=config.gait.touchdown == "contact" or known is not None,
+        lowest_foot=known is not None,
+    )  # fmt: skip
     # Centroidal inertia at the standing pose: H's rotational block shifted to the COM.
     H = robot.mass_matrix(x0)
     r = com0 - x0[0:3]
@@ -148,5 +154,5 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
     plan[PLAN_COM0] = np.r_[com0, 0.0, 0.0, 0.0]
     return WalkingSetup(
         config, robot, legs, schedule, gait, planner, reference, x0, z_c, np.diag(I_c).copy(),
-        plan,
+        plan, known,
     )  # fmt: skip

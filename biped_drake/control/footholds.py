@@ -1,0 +1,120 @@
+"""Known terrain: where a sole can stand, the sole's frame on the surface, and how high the
+swing foot must rise to clear the ground between two footholds (extension), numpy only.
+
+A sole of half sizes (d_x, d_y) stands on the terrain at a horizontal centre c and yaw psi
+when the surface under it, widened by a margin, is one plane: the heights sampled on a
+SAMPLES_X x SAMPLES_Y grid over the rectangle fit a plane z = z0 + a x + b y to PLANE_TOL.
+So a sole never lands across a step's edge, a trench's rim or a slope's crease.
+`snap_foothold` moves a wanted foothold along the walking direction to the nearest one that
+stands (or leaves it where it is when none within reach does), `surface_frame` turns a
+surface normal and a yaw into the sole's orientation R_WS (its z along the normal, its x
+the heading projected onto the plane), and `clearance_height` is the highest ground under
+the sole's path between two footholds. Frames: W [m, rad].
+
+Imports: numpy, biped_drake.model.terrain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_drake.model.terrain import Flat, Terrain
+
+__all__ = [
+    "PLANE_TOL",
+    "Stand",
+    "clearance_height",
+    "is_flat_ground",
+    "snap_foothold",
+    "sole_stand",
+    "surface_frame",
+]
+
+PLANE_TOL = 1e-3  # [m] largest residual of the plane through the heights under a sole
+SAMPLES_X, SAMPLES_Y = 9, 5  # height samples along and across the sole
+SNAP_REACH = 0.16  # [m] how far a foothold may move along the walking direction
+SNAP_STEP = 0.005  # [m] the candidates' spacing
+
+
+@dataclass(frozen=True)
+class Stand:
+    """A sole standing on the terrain: centre p (3,) [m] on the surface, unit normal (3,)."""
+
+    p: np.ndarray
+    normal: np.ndarray
+
+
+def is_flat_ground(terrain: Terrain | None) -> bool:
+    """Return True for no terrain or the flat ground z = 0 (what a blind controller assumes)."""
+    return terrain is None or (isinstance(terrain, Flat) and terrain.height0 == 0.0)
+
+
+def _grid(center, yaw: float, half_length: float, half_width: float) -> np.ndarray:
+    """Return the sample points (SAMPLES_X * SAMPLES_Y, 2) [m], W, over the yawed rectangle."""
+    u = np.linspace(-half_length, half_length, SAMPLES_X)
+    w = np.linspace(-half_width, half_width, SAMPLES_Y)
+    U, V = np.meshgrid(u, w, indexing="ij")
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([center[0] + c * U - s * V, center[1] + s * U + c * V], axis=-1).reshape(-1, 2)
+
+
+def sole_stand(terrain: Terrain, center, yaw: float, half_length: float, half_width: float,
+               margin: float = 0.02) -> Stand | None:  # fmt: skip
+    """Return the Stand of a sole centred at center (2,) [m] with yaw [rad] when the ground
+    under it, widened by margin [m], is one plane (to PLANE_TOL), else None."""
+    c = np.asarray(center, dtype=float)[:2]
+    P = _grid(c, yaw, half_length + margin, half_width + margin)
+    z = terrain.height(P)
+    M = np.column_stack([np.ones(len(P)), P - c])
+    coef, *_ = np.linalg.lstsq(M, z, rcond=None)
+    if np.max(np.abs(M @ coef - z)) > PLANE_TOL:
+        return None
+    n = np.array([-coef[1], -coef[2], 1.0])
+    return Stand(np.array([c[0], c[1], coef[0]]), n / np.linalg.norm(n))
+
+
+def snap_foothold(terrain: Terrain, p_xy, yaw: float, half_length: float, half_width: float,
+                  margin: float = 0.02, reach: float = SNAP_REACH,
+                  toward=None) -> Stand:  # fmt: skip
+    """Return the Stand nearest p_xy (2,) [m] along the sole's x axis (yaw [rad]) within
+    reach [m] where the sole stands (`sole_stand`); if none does, p_xy on the surface there
+    (its normal the terrain's). toward (2,) [m]: a foothold known to stand (the planned
+    one): the candidates on its side of p_xy, up to it, come first (a landing the DIPM moved
+    off its tread goes back toward it, not onto the next)."""
+    p = np.asarray(p_xy, dtype=float)[:2]
+    d = np.array([np.cos(yaw), np.sin(yaw)])
+    offsets = np.arange(SNAP_STEP, reach + 0.5 * SNAP_STEP, SNAP_STEP)
+    order = np.ravel(np.column_stack([offsets, -offsets]))
+    if toward is not None:
+        ahead = float((np.asarray(toward, dtype=float)[:2] - p) @ d)
+        sign = 1.0 if ahead >= 0.0 else -1.0
+        first = offsets[offsets <= abs(ahead) + 0.5 * SNAP_STEP] * sign
+        order = np.concatenate([first, [o for o in order if o not in set(first)]])
+    for off in np.concatenate([[0.0], order]):
+        stand = sole_stand(terrain, p + off * d, yaw, half_length, half_width, margin)
+        if stand is not None:
+            return stand
+    return Stand(np.array([p[0], p[1], float(terrain.height(p))]), terrain.normal(p).reshape(3))
+
+
+def surface_frame(normal, yaw: float) -> np.ndarray:
+    """Return R_WS (3, 3) of a sole on a surface: z along the unit normal, x the heading
+    (cos yaw, sin yaw, 0) projected onto the surface; R_z(yaw) on level ground."""
+    n = np.asarray(normal, dtype=float)
+    h = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    x = h - n * (h @ n)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(n, x), n])
+
+
+def clearance_height(terrain: Terrain, p0, p1, half_length: float, n: int = 41) -> float:
+    """Return the highest ground z [m] under the segment p0 -> p1 (3,) [m] extended by
+    half_length [m] at both ends (the sole's reach along its path)."""
+    a, b = np.asarray(p0, dtype=float)[:2], np.asarray(p1, dtype=float)[:2]
+    d = b - a
+    length = float(np.linalg.norm(d))
+    u = d / length if length > 0.0 else np.zeros(2)
+    s = np.linspace(-half_length, length + half_length, n)
+    return float(np.max(terrain.height(a + s[:, None] * u)))
