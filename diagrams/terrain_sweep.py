@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
-"""Blind walks over ground the controller does not know: pass/fail and margin per terrain.
+"""Walks over ground the controller does not know (or, --known, does): pass/fail and margin
+per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
-        [--adaptation] [--arm-swing] [--touchdown contact] [--workers N | --scheduler ADDRESS]
-        [--out results/terrain_sweep]
+        [--adaptation] [--arm-swing] [--touchdown contact] [--known]
+        [--workers N | --scheduler ADDRESS] [--out results/terrain_sweep]
 
 The default walk (0.25 m/s) over each terrain of the families (every feature starts at x =
 0.8 m, which the robot reaches at about t = 4 s): single steps of -8 to +5 cm, slopes of -10
 to +10 deg, side slopes of +-3 and +-5 deg, 0.3 m long holes of 1, 3 and 5 cm, random tiles
 of +-0.5 to +-2 cm over 0.2 m squares. The controller is blind (it assumes flat ground at z
-= 0). A walk passes when it completes without a fall and its mean speed over the last 5 s is
-at least 80 % of the command; its margins: that speed ratio and the minimum ZMP margin. One
+= 0) unless --known (it is told the terrain: planned footholds, `control.footholds`). A walk
+passes when it completes without a fall and its mean speed over the last 5 s is at least 80 %
+of the command; its margins: that speed ratio and the minimum ZMP margin. One
 Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar per terrain,
 by family) in --out and prints the table. --adaptation: the step adjustment on
 (`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`), --touchdown contact the
@@ -53,6 +55,10 @@ def build_parser() -> ScriptParser:
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
     p.add_argument("--arm-swing", action="store_true", help="arm swing on (gait.arm_swing)")
     p.add_argument(
+        "--known", action="store_true",
+        help="tell the controller the terrain (planned footholds; default: blind)",
+    )  # fmt: skip
+    p.add_argument(
         "--touchdown", choices=("time", "contact"), default="time",
         help="when a swing ends (gait.touchdown; time)",
     )  # fmt: skip
@@ -71,7 +77,7 @@ def _at(row: dict) -> str:
     return "" if end is None else f" {float(end):.1f} s"
 
 
-def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
+def plot(rows: list[dict], velocity: float, path: Path, plant: str, known: bool = False) -> Path:
     """Save terrain_sweep.png: per family the speed ratio of each terrain, colored pass/fail."""
     from matplotlib.figure import Figure
 
@@ -97,12 +103,24 @@ def plot(rows: list[dict], velocity: float, path: Path, plant: str) -> Path:
         ax.set_ylim(0, 1.3)
         ax.set_ylabel("speed / command")
         ax.set_title(
-            f"{fam} (blind, {plant} plant): speed / command; green passes, red text: fell",
+            f"{fam} ({'known' if known else 'blind'}, {plant} plant): speed / command; green "
+            "passes, red text: fell",
             fontsize="medium", loc="left",
         )  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
+
+
+def runs_of(args, specs: list[str]) -> list[dict]:
+    """Return the sweep's runs (walk params) of the parsed args, one per terrain spec."""
+    return [
+        {"plant": args.plant, "duration": args.duration, "terrain": s, "blind": not args.known,
+         "gait.adaptation": args.adaptation}
+        | ({"gait.arm_swing": True} if args.arm_swing else {})
+        | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})
+        for s in specs
+    ]  # fmt: skip
 
 
 def main(argv=None) -> int:
@@ -111,13 +129,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     v = WalkConfig().gait.velocity
     specs = [s for fam in args.families for s in FAMILIES[fam]]
-    runs = [
-        {"plant": args.plant, "duration": args.duration, "terrain": s, "blind": True,
-         "gait.adaptation": args.adaptation}
-        | ({"gait.arm_swing": True} if args.arm_swing else {})
-        | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})
-        for s in specs
-    ]  # fmt: skip
+    runs = runs_of(args, specs)
     with setup_errors_exit(parser.prog):
         result = run_sweep_from_args(runs, walk_task, args)
     rows = sorted(result.rows, key=lambda r: specs.index(r["terrain"]))
@@ -133,8 +145,10 @@ def main(argv=None) -> int:
         )
     n = sum(passed(r, v) for r in rows)
     if rows:
-        print(f"figure: {plot(rows, v, Path(args.out) / 'terrain_sweep.png', args.plant)}")
-    print(f"{n} of {len(rows)} blind walks pass; sweep wall time {result.wall_time:.0f} s")
+        fig = plot(rows, v, Path(args.out) / "terrain_sweep.png", args.plant, args.known)
+        print(f"figure: {fig}")
+    kind = "known-terrain" if args.known else "blind"
+    print(f"{n} of {len(rows)} {kind} walks pass; sweep wall time {result.wall_time:.0f} s")
     return 130 if result.interrupted else 0
 
 

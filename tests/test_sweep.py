@@ -535,6 +535,17 @@ def test_push_map_and_terrain_sweep_pass_the_arm_swing_to_the_walks(monkeypatch)
     assert terrain_sweep.build_parser().parse_args(["--arm-swing"]).arm_swing
 
 
+def test_terrain_sweep_walks_blind_unless_known(monkeypatch):
+    """terrain_sweep.py's walks are blind (issue 13's instrument); --known tells them."""
+    from biped_drake.walking.task import config_from_params
+
+    terrain_sweep = _script_module("terrain_sweep", monkeypatch)
+    for argv, blind in (([], True), (["--known"], False)):
+        (run,) = terrain_sweep.runs_of(terrain_sweep.build_parser().parse_args(argv), ["slope:8"])
+        config = config_from_params(run)
+        assert config.blind is blind and (config.known_terrain() is None) is blind
+
+
 def test_terrain_sweep_tables_a_run_whose_task_raised(monkeypatch, tmp_path):
     """A terrain row whose walk task raised (a 'stopped' row with a reason and no end time)
     is drawn and tabled without its time, not a KeyError."""

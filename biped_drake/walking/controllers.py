@@ -66,7 +66,7 @@ from biped_drake.rotation import rodrigues, rotation_log
 
 _log = logging.getLogger(__name__)
 
-CLEARANCE_MARGIN = 0.03  # [m] ground this far beyond the sole's ends counts under its swing
+CLEARANCE_MARGIN = 0.005  # [m] ground this far beyond the soles' ends (at lift-off, landing) counts
 
 
 @kernel
