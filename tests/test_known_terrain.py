@@ -178,3 +178,33 @@ def test_known_slopes_and_stairs(plant, terrain, velocity):
     m = _walk(plant, terrain, velocity)
     assert m["mean_speed"] == pytest.approx(velocity, rel=0.1)
     assert m["max_tilt_deg"] < 15.0
+
+
+def test_the_path_figure_shades_the_known_ground(tmp_path):
+    """plot_path draws a walk's top view over the known terrain's heights (a PNG file)."""
+    from biped_drake.report.figures import plot_path
+
+    T = 50
+    t = np.linspace(0.0, 1.0, T)
+    feet = np.stack([t, np.full(T, 0.06), np.zeros(T)], axis=-1)
+    log = {
+        "t": t, "x": np.tile(np.r_[np.zeros(3), np.eye(3).ravel(), np.zeros(20)], (T, 1)),
+        "v": np.zeros((T, 26)), "com": feet, "com_ref": feet, "zmp": feet,
+        "wrench_right": np.zeros((T, 6)), "wrench_left": np.zeros((T, 6)),
+        "foot_right": feet - [0, 0.12, 0], "foot_left": feet, "support": np.zeros(T, int),
+        "heading_ref": np.zeros(T),
+    }  # fmt: skip
+    path = plot_path(log, tmp_path / "path.png", terrain=STAIRS)
+    assert path.stat().st_size > 10_000
+
+
+def test_the_plan_goes_on_where_no_sole_stands():
+    """Over tiles smaller than the sole nothing stands: the plan keeps the nominal footholds
+    there (each foot at least half its stride on) instead of stopping at the tiles' edge."""
+    omega, T = dipm.lipm_omega(0.464), 0.5
+    terrain = terrain_from_spec("tiles:0.01,0.2,1")
+    cmd = step_commands([Command(0.0, 0.25)], 1.0, T, 30)
+    gait = SteeredGait(omega, T, 1.0, 0.12, "right", 3, cmd, terrain=terrain, sole=SOLE)
+    xs = np.array([gait.stand(k)[0][0] for k in range(0, 24)])
+    assert xs[-1] > 2.5  # 0.125 m a step from x ~ 0 (the tiles start at 0.8 m)
+    assert np.all(xs[2:] - xs[:-2] >= 0.125 - 1e-9)

@@ -291,3 +291,17 @@ def test_a_timeline_walks_turns_and_stops():
     L = result.log  # over the last 1 s = two steps (the lateral sway's period): at rest
     i = int(np.searchsorted(L["t"], L["t"][-1] - 2 * T))
     assert np.linalg.norm(L["com"][-1, :2] - L["com"][i, :2]) / (2 * T) < 0.01
+
+
+def test_a_steered_walk_writes_its_path_and_heading_rows(tmp_path):
+    """A steered walk's results folder has path.png (the top view) and its summary table the
+    lateral speed and heading rows; the log holds the commanded heading."""
+    from biped_drake.report.results import summary_table
+
+    config = WalkConfig(duration=2.5, verify_every=0, gait=GaitConfig(yaw_rate=0.3))
+    result = run_walk(config, tmp_path / "run")
+    assert result.outcome == "completed"
+    assert (tmp_path / "run" / "path.png").stat().st_size > 10_000
+    assert result.log["heading_ref"].shape == result.log["t"].shape
+    table = summary_table(result.metrics, config)
+    assert "heading change [deg]" in table and "lateral speed [m/s]" in table

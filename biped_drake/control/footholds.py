@@ -76,13 +76,15 @@ def sole_stand(terrain: Terrain, center, yaw: float, half_length: float, half_wi
 
 
 def snap_foothold(terrain: Terrain, p_xy, yaw: float, half_length: float, half_width: float,
-                  margin: float = 0.02, reach: float = SNAP_REACH,
-                  toward=None) -> Stand:  # fmt: skip
+                  margin: float = 0.02, reach: float = SNAP_REACH, toward=None,
+                  ahead_of=None) -> Stand:  # fmt: skip
     """Return the Stand nearest p_xy (2,) [m] along the sole's x axis (yaw [rad]) within
     reach [m] where the sole stands (`sole_stand`); if none does, p_xy on the surface there
     (its normal the terrain's). toward (2,) [m]: a foothold known to stand (the planned
     one): the candidates on its side of p_xy, up to it, come first (a landing the DIPM moved
-    off its tread goes back toward it, not onto the next)."""
+    off its tread goes back toward it, not onto the next). ahead_of (origin (2,), distance
+    [m]): only candidates at least that far past origin along the sole's x (a plan must go
+    on where nothing stands: over tiles smaller than the sole)."""
     p = np.asarray(p_xy, dtype=float)[:2]
     d = np.array([np.cos(yaw), np.sin(yaw)])
     offsets = np.arange(SNAP_STEP, reach + 0.5 * SNAP_STEP, SNAP_STEP)
@@ -93,6 +95,8 @@ def snap_foothold(terrain: Terrain, p_xy, yaw: float, half_length: float, half_w
         first = offsets[offsets <= abs(ahead) + 0.5 * SNAP_STEP] * sign
         order = np.concatenate([first, [o for o in order if o not in set(first)]])
     for off in np.concatenate([[0.0], order]):
+        if ahead_of is not None and (p + off * d - ahead_of[0]) @ d < ahead_of[1]:
+            continue
         stand = sole_stand(terrain, p + off * d, yaw, half_length, half_width, margin)
         if stand is not None:
             return stand

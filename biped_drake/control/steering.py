@@ -40,6 +40,7 @@ from biped_drake.control import dipm, footholds
 __all__ = ["MARGIN", "Command", "SteeredGait", "step_commands", "yaw_matrix"]
 
 MARGIN = 30  # steps planned past each end of the queried range (a^30 < 1e-30 of a step)
+MIN_STRIDE = 0.01  # [m] a nominal stride below this (stepping in place) needs no progress
 
 
 @dataclass(frozen=True)
@@ -128,10 +129,14 @@ class SteeredGait:
         self.terrain = terrain
         self._z, self._normal = np.zeros(len(ks)), np.tile([0.0, 0.0, 1.0], (len(ks), 1))
         if terrain is not None:  # in order: a moved foothold moves the later ones with it
-            shift = np.zeros(2)
+            shift, nominal = np.zeros(2), g.copy()
             for i in range(len(ks)):
                 want = g[i] + shift
-                stand = footholds.snap_foothold(terrain, want, phi[i], *sole)
+                ahead = None
+                if i >= 2:  # the same foot goes at least half its nominal stride on
+                    stride = float(np.linalg.norm(nominal[i] - nominal[i - 2]))
+                    ahead = (g[i - 2], 0.5 * stride) if stride > MIN_STRIDE else None
+                stand = footholds.snap_foothold(terrain, want, phi[i], *sole, ahead_of=ahead)
                 g[i], self._z[i], self._normal[i] = stand.p[:2], stand.p[2], stand.normal
                 shift += g[i] - want
         a = math.exp(-self.omega * self.T)

@@ -114,10 +114,12 @@ def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
     ratio = (hi[0] - lo[0]) / (hi[1] - lo[1])  # the figure's shape follows the path's
     fig = _figure(figsize=(10, float(np.clip(10 / ratio + 1.0, 3.5, 10))))
     ax = fig.add_subplot()
+    shaded = False
     if terrain is not None:  # the ground's height under the walk, shaded
         X, Y = np.meshgrid(np.linspace(lo[0], hi[0], 241), np.linspace(lo[1], hi[1], 241))
         Z = terrain.height(np.stack([X, Y], axis=-1))
-        if np.ptp(Z) > 1e-6:
+        shaded = bool(np.ptp(Z) > 1e-6)
+        if shaded:
             shade = ax.contourf(X, Y, Z, levels=12, cmap="Greys", alpha=0.5)
             fig.colorbar(shade, ax=ax, label="ground height [m]", shrink=0.8)
     _draw_footprints(ax, L, size)
@@ -142,7 +144,7 @@ def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
     ax.autoscale_view()
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("Path of the walk: steered, over the ground it knows (top view)")
+    ax.set_title("Path of the walk, top view" + (": the known ground shaded" if shaded else ""))
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
