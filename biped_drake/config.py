@@ -465,8 +465,7 @@ class WalkConfig:
         return out
 
     def _validate_commands(self) -> None:
-        """Raise ConfigError for a bad command entry, times out of order, or steering with
-        gait.adaptation (the step adjustment plans in world axes: not yet steered)."""
+        """Raise ConfigError for a bad command entry or times out of order."""
         if not isinstance(self.commands, list):
             raise ConfigError("commands", f"must be a list of commands, got {self.commands!r}")
         g, last = self.gait, 0.0
@@ -494,12 +493,6 @@ class WalkConfig:
                 0.0 if c.yaw_rate is None else c.yaw_rate,
                 g.step_period, g.max_step_yaw,
             )  # fmt: skip
-        if self.steered and g.adaptation:
-            raise ConfigError(
-                "gait.adaptation",
-                "the step adjustment is not available for steered walks yet (a lateral "
-                "velocity, a yaw rate or commands); set it false",
-            )
 
     def _validate_pushes(self) -> None:
         """Raise ConfigError for a bad push, one after the run, or pushes on two bodies."""

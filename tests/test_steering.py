@@ -172,8 +172,7 @@ def test_bad_steering_values_name_their_field(kwargs, field):
 
 
 def test_bad_command_timelines_name_the_entry():
-    """Commands out of order, an overlong step or a too fast turn name the entry's field;
-    steering with the step adjustment is refused (not yet available) rather than ignored."""
+    """Commands out of order, an overlong step or a too fast turn name the entry's field."""
     cases = [
         ([CommandConfig(t=3.0), CommandConfig(t=1.0)], "commands[1].t"),
         ([CommandConfig(t=1.0, velocity=0.7)], "commands[0].velocity"),
@@ -184,9 +183,6 @@ def test_bad_command_timelines_name_the_entry():
         with pytest.raises(ConfigError) as err:
             WalkConfig(commands=commands)
         assert err.value.field == field
-    with pytest.raises(ConfigError) as err:
-        WalkConfig(gait=GaitConfig(adaptation=True, yaw_rate=0.2))
-    assert err.value.field == "gait.adaptation"
 
 
 def test_the_timeline_fills_left_out_fields_from_the_previous_entry():
@@ -305,3 +301,68 @@ def test_a_steered_walk_writes_its_path_and_heading_rows(tmp_path):
     assert result.log["heading_ref"].shape == result.log["t"].shape
     table = summary_table(result.metrics, config)
     assert "heading change [deg]" in table and "lateral speed [m/s]" in table
+
+
+def test_the_step_reach_turns_with_the_heading():
+    """adjusted_landing in a heading frame psi is the W clamp turned by psi about the stance
+    foot (rotation equivariance, 1e-12 m), for wanted landings inside and beyond the reach."""
+    from biped_drake.control.step_adjust import StepLimits, adjusted_landing
+
+    limits = StepLimits(max_step_length=0.3, lateral_width=(0.11, 0.36), max_foot_speed=1.0)
+    rng = np.random.default_rng(5)
+    stance = np.array([0.4, -0.06])
+    for _ in range(50):
+        psi = rng.uniform(-math.pi, math.pi)
+        R = yaw_matrix(psi)[:2, :2]
+        want, prev = rng.normal(scale=0.3, size=2), rng.normal(scale=0.3, size=2)
+        flat = adjusted_landing(stance + want, [0, 0], stance, 1, limits, stance + prev, 0.004)
+        turned = adjusted_landing(
+            stance + R @ want, [0, 0], stance, 1, limits, stance + R @ prev, 0.004, psi
+        )
+        np.testing.assert_allclose(turned, stance + R @ (flat - stance), atol=1e-12)
+
+
+def test_the_placement_qp_in_a_turned_frame_is_the_qp_of_the_turned_walk():
+    """On a straight steered gait the placement QPs with heading 0 give the unturned answer
+    to 1e-12 m; on the turning gait, the commanded state gives the commanded landing (zero
+    error: no correction) in the landing's heading frame."""
+    from biped_drake.control.step_mpc import StepPlacement
+
+    for w, k in ((0.0, 6), (0.3, 6), (0.3, 11)):
+        gait = _gait([Command(0.0, 0.2, 0.0, w)])
+        planner = dipm.FootPlacementPlanner(
+            gait, max_step_length=0.3, lateral_width=(0.11, 0.36)
+        )  # fmt: skip
+        psi = gait.step_heading(k + 1)
+        R = yaw_matrix(psi)[:2, :2]
+        rows = planner.command(k)  # (2, 3) W
+        p_c, v_c, p_g = (R.T @ rows[:, j] for j in range(3))
+        want = R.T @ gait.foothold(k + 1)
+        for plane in (0, 1):
+            qp = StepPlacement(planner, 3, plane=plane, cop_limit=0.02)
+            u, c = qp.solve(k, p_c[plane], v_c[plane], p_g[plane], heading=psi)
+            assert u == pytest.approx(want[plane], abs=1e-9) and c == pytest.approx(0, abs=1e-9)
+            if w == 0.0:
+                x = rows[plane]
+                assert qp.solve(k, x[0] + 0.01, x[1], x[2], heading=0.0) == pytest.approx(
+                    qp.solve(k, x[0] + 0.01, x[1], x[2]), abs=1e-12
+                )
+
+
+@pytest.mark.slow
+def test_the_step_adjustment_recovers_a_turning_walk_from_a_side_push():
+    """Turning at 0.2 m/s and 0.3 rad/s, a 15 N s push along +y at 6.2 s (to the robot's
+    right, facing -x) topples the paper's controller; with gait.adaptation the walk goes on,
+    and unpushed it tracks the commanded COM to 1 mm RMS."""
+    from biped_drake.config import PushConfig
+
+    def walk(adaptation, pushes=()):
+        g = GaitConfig(velocity=0.2, yaw_rate=0.3, adaptation=adaptation)
+        config = WalkConfig(duration=8.0, verify_every=0, gait=g, pushes=list(pushes))
+        return run_walk(config)
+
+    push = PushConfig(time=6.2, force=[0.0, 150.0, 0.0], duration=0.1)
+    assert walk(False, [push]).outcome == "fell"
+    assert walk(True, [push]).outcome == "completed"
+    quiet = walk(True)
+    assert quiet.outcome == "completed" and quiet.metrics["com_rms_error"] < 1e-3

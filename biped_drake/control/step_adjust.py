@@ -83,16 +83,24 @@ def landing_error(xi, xi_plan, omega: float, tau: float, deadband: float = 0.0) 
     return e * (1.0 - d2 / n2)
 
 
-def adjusted_landing(nominal, delta, stance, sigma: int, limits: StepLimits, previous, dt: float):
+def adjusted_landing(nominal, delta, stance, sigma: int, limits: StepLimits, previous, dt: float,
+                     heading: float = 0.0):  # fmt: skip
     """Return the landing point (2,) [m] in W: nominal + delta, inside the reach of `limits`
-    relative to the stance foot (xy), moved from previous by at most max_foot_speed * dt."""
+    relative to the stance foot (xy; in the heading frame, W turned by heading [rad] about
+    z), moved from previous by at most max_foot_speed * dt."""
     p = np.asarray(nominal, float)[:2] + np.asarray(delta, float)[:2]
     st = np.asarray(stance, float)[:2]
+    c, s = math.cos(heading), math.sin(heading)
+    r = p - st
+    x, y = c * r[0] + s * r[1], -s * r[0] + c * r[1]  # the reach's frame
     L = limits.max_step_length
-    p[0] = st[0] + min(max(p[0] - st[0], -L), L)
+    x = min(max(x, -L), L)
     lo, hi = limits.lateral_width
-    d = min(max(sigma * (p[1] - st[1]), lo), hi)
-    p[1] = st[1] + sigma * d
+    y = sigma * min(max(sigma * y, lo), hi)
+    if heading == 0.0:  # W itself (bitwise: no turn of the clamped offsets)
+        p = st + np.array([x, y])
+    else:
+        p = st + np.array([c * x - s * y, s * x + c * y])
     prev = np.asarray(previous, float)[:2]
     step = p - prev
     norm = math.hypot(step[0], step[1])

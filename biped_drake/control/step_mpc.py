@@ -142,17 +142,24 @@ class StepPlacement:
         self._z = np.zeros(n)
         self._lam = np.zeros(2 * n)
 
-    def solve(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0, w=None):
+    def solve(
+        self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0, w=None,
+        heading: float | None = None,
+    ):  # fmt: skip
         """Return (u_0 [m] (W), c_0 [m]): the landing point of step k's swing foot and the
         offset of step k's pivot from the stance sole's centre (0 without cop_limit), in the
         plane's coordinate (y lateral, x sagittal).
 
         p_cy [m], v_cy [m/s] the COM and p_gy [m] the stance foot at the step's start; the
         command is shifted by shift_y [m] (the step adjustments so far); w (3,) a constant
-        step disturbance of Eq 38 in the predictions (None: zero).
+        step disturbance of Eq 38 in the predictions (None: zero). heading psi [rad] (a
+        steered gait): every coordinate, the commanded gait's too, is of the frame W turned
+        by psi about z (the landing's heading frame: x forward, y left); the bounds of the
+        later steps act on their deviations from the commanded steps, each of those
+        measured in its own step's heading frame.
         """
         planner, N, M = self.planner, self._N, self._M
-        rows = np.stack([planner.command(k + j)[self.plane] for j in range(N + 1)])
+        rows = np.stack([self._command(k + j, heading) for j in range(N + 1)])
         e0 = np.array([p_cy - shift_y, v_cy, p_gy - shift_y]) - rows[0]
         c = np.zeros(N + M)
         for j in range(N):
@@ -160,6 +167,12 @@ class StepPlacement:
             c -= 2.0 * self._Gam[j].T @ self._WS[j] @ e_j
         u_cmd = rows[1:, 2] + shift_y  # commanded landings of steps k+1..k+N, W
         base = np.diff(np.r_[p_gy, u_cmd])  # commanded step j from the actual stance
+        if heading is not None:  # the later steps' bounds in their own heading frames
+            for j in range(1, N):
+                d = planner.command(k + 1 + j)[:, 2] - planner.command(k + j)[:, 2]
+                psi = planner.gait.step_heading(k + 1 + j)
+                c_, s_ = math.cos(psi), math.sin(psi)
+                base[j] = c_ * d[1] - s_ * d[0] if self.plane == 1 else c_ * d[0] + s_ * d[1]
         if self.plane == 1:
             sigma = np.array([planner.gait.support_sign(k + 1 + j) for j in range(N)], float)
         else:
@@ -174,6 +187,15 @@ class StepPlacement:
                 f"StepPlacement: the step {k} placement QP was not certified (e0 = {e0})"
             )
         return float(u_cmd[0] + self._z[0]), float(self._z[N]) if M else 0.0
+
+    def _command(self, k: int, heading: float | None) -> np.ndarray:
+        """Return the commanded DIPM state (3,) of step k in this plane: of W, or of W turned
+        by heading [rad] (its rows x, y turned back by -heading)."""
+        rows = self.planner.command(k)  # (2, 3): x, y rows of [p_c, pdot_c, p_g]
+        if heading is None:
+            return rows[self.plane]
+        c, s = math.cos(heading), math.sin(heading)
+        return c * rows[1] - s * rows[0] if self.plane == 1 else c * rows[0] + s * rows[1]
 
     def landing(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
         """Return the landing point [m] (W, the plane's coordinate) of the swing foot of step

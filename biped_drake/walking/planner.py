@@ -247,12 +247,19 @@ class FootstepPlanner(LeafSystem):
             land = shift + self.planner.next_landing(
                 step, p_c[:2] - shift, v_c[:2], p_st[:2] - shift, offset
             )
-            placement = self.adjustment.placement
-            if placement is not None:  # laterally: the placement QP over a few steps
-                land[1], cop[1] = placement.solve(step, p_c[1], v_c[1], p_st[1], shift[1])
-            sagittal = self.adjustment.sagittal
-            if sagittal is not None:  # and in x, with the disturbance estimate predicted
-                land[0], cop[0] = sagittal.solve(step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0])
+            placement, sagittal = self.adjustment.placement, self.adjustment.sagittal
+            if psi is not None and (placement is not None or sagittal is not None):
+                # in the landing's heading frame (the mid yaw of the two soles), where the
+                # reach's bounds hold
+                psi1 = self.planner.gait.step_heading(step + 1)
+                land, cop = self._place_turned(step, psi1, p_c, v_c, p_st, shift, land, w_hat)
+            else:
+                if placement is not None:  # laterally: the placement QP over a few steps
+                    land[1], cop[1] = placement.solve(step, p_c[1], v_c[1], p_st[1], shift[1])
+                if sagittal is not None:  # and in x, with the disturbance estimate predicted
+                    land[0], cop[0] = sagittal.solve(
+                        step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0]
+                    )
         z_land = p_st[2] if contact else self.ground_height
         if self.terrain is not None:  # moved to where the sole stands (footholds.snap_foothold)
             gait = self.planner.gait
@@ -281,6 +288,20 @@ class FootstepPlanner(LeafSystem):
             plan[PLAN_YAW] = [gait.foot_yaw(j) for j in (step, step - 1, step + 1)]
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_decisions += 1
+
+    def _place_turned(self, step, psi, p_c, v_c, p_st, shift, land, w_hat):
+        """Return (landing (2,), pivot offset (2,)) [m], W, of the placement QPs solved in the
+        heading frame of step `step` (a steered gait: W turned by psi about z); the planes
+        without a QP keep Eq 39's landing. w_hat is of that frame already."""
+        turn = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
+        pc, vc, pg, sh, u = (turn.T @ a[:2] for a in (p_c, v_c, p_st, shift, land))
+        cop = np.zeros(2)
+        placement, sagittal = self.adjustment.placement, self.adjustment.sagittal
+        if placement is not None:
+            u[1], cop[1] = placement.solve(step, pc[1], vc[1], pg[1], sh[1], heading=psi)
+        if sagittal is not None:
+            u[0], cop[0] = sagittal.solve(step, pc[0], vc[0], pg[0], sh[0], w_hat[0], psi)
+        return turn @ u, turn @ cop
 
     def _gait_heading(self, step: int) -> float | None:
         """Return the commanded heading psi_k [rad] of a steered gait (None: the paper's)."""
@@ -315,9 +336,10 @@ class FootstepPlanner(LeafSystem):
             omega, tau, adj.deadband,
         )  # fmt: skip
         sigma = 1 if other(int(old[PLAN_STANCE])) == LEFT else -1
+        psi = self._gait_heading(k + 1)  # the reach in the landing step's heading frame
         land = adjusted_landing(
             old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
-            adj.control_ticks * h,
+            adj.control_ticks * h, 0.0 if psi is None else psi,
         )  # fmt: skip
         if adj.filter_time > 0.0:  # scaled by Eq (1)'s amplification relative to lift-off
             scale = math.exp(omega * (tau - self.schedule.swing_duration))
