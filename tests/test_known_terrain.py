@@ -208,3 +208,21 @@ def test_the_plan_goes_on_where_no_sole_stands():
     xs = np.array([gait.stand(k)[0][0] for k in range(0, 24)])
     assert xs[-1] > 2.5  # 0.125 m a step from x ~ 0 (the tiles start at 0.8 m)
     assert np.all(xs[2:] - xs[:-2] >= 0.125 - 1e-9)
+
+
+def test_snapshots_draw_the_known_grounds_profile(tmp_path):
+    """snapshot_panels with a terrain holds its profile along the walk (the terrain's own
+    heights at the COM's mean y) and draw_snapshots draws it (a PNG file)."""
+    from biped_drake import RobotModel, model_path
+    from biped_drake.report.snapshots import draw_snapshots, snapshot_panels
+
+    robot = RobotModel.from_file(model_path("biped20.urdf"))
+    x0 = robot.neutral_configuration()
+    X = np.tile(x0, (4, 1))
+    X[:, 0] = [0.5, 0.8, 1.1, 1.4]
+    log = {"t": np.arange(4.0), "x": X, "com": np.c_[X[:, 0], np.zeros(4), np.full(4, 0.5)]}
+    panels = snapshot_panels(log, robot, count=4, terrain=STAIRS)
+    x, z = panels["ground"]
+    np.testing.assert_array_equal(z, STAIRS.height(np.stack([x, np.zeros_like(x)], axis=-1)))
+    assert x.min() < 0.5 and x.max() > 1.4 and z.max() > 0.25  # across three risers
+    assert draw_snapshots(panels, tmp_path / "s.png").stat().st_size > 10_000

@@ -503,7 +503,7 @@ def write_figures(log, out_dir, robot=None, *, workers=None, terrain=None) -> li
         from biped_drake.report.snapshots import draw_snapshots, snapshot_panels
 
         try:  # the robot's kinematics here; the drawing may go to a worker
-            panels = snapshot_panels(L, robot)
+            panels = snapshot_panels(L, robot, terrain=terrain)
         except Exception as err:
             failed.append(("snapshots.png", err))
         else:

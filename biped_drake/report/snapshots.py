@@ -136,12 +136,14 @@ def plot_snapshots(
 
 
 def snapshot_panels(
-    log, robot, *, times=None, count: int = 8, outlines=None, ground_height: float = 0.0
-) -> dict:
+    log, robot, *, times=None, count: int = 8, outlines=None, ground_height: float = 0.0,
+    terrain=None,
+) -> dict:  # fmt: skip
     """Return what draw_snapshots draws (numbers only: no robot, no matplotlib object).
 
-    The arguments are plot_snapshots'. The robot's kinematics run here, so that the drawing
-    can happen in another process.
+    The arguments are plot_snapshots'; terrain: a Terrain whose profile along the walk (at
+    the COM's mean y) is drawn as the ground instead of the level ground_height. The
+    robot's kinematics run here, so that the drawing can happen in another process.
     """
     t = np.asarray(log["t"], dtype=float).reshape(-1)
     X = np.asarray(log["x"], dtype=float)
@@ -171,7 +173,13 @@ def snapshot_panels(
             p_W = kin.p_WL[link] + p_L @ kin.R_WL[link].T
             items.append((float(p_W[:, 1].mean()), convex_hull_2d(p_W[:, [0, 2]]), rgba))
         shapes.append(items)
-    return {"t": t[idx], "shapes": shapes, "com": com, "ground_height": float(ground_height)}
+    panels = {"t": t[idx], "shapes": shapes, "com": com, "ground_height": float(ground_height)}
+    if terrain is not None:  # the ground's profile under the walk, 5 mm apart
+        xs = np.concatenate([h[:, 0] for items in shapes for _, h, _ in items])
+        x = np.arange(xs.min() - 0.5, xs.max() + 0.5, 0.005)
+        y = float(np.mean(log["com"][:, 1])) if "com" in log else 0.0
+        panels["ground"] = (x, terrain.height(np.stack([x, np.full_like(x, y)], axis=-1)))
+    return panels
 
 
 def draw_snapshots(panels, path) -> Path:
@@ -187,8 +195,9 @@ def draw_snapshots(panels, path) -> Path:
     spans = [np.concatenate([h[:, 0] for _, h, _ in items]) for items in shapes]
     width = max(float(xs.max() - xs.min()) for xs in spans)  # the widest snapshot [m]
     half = 0.5 * width + 0.04  # [m] each panel's half width around the robot
-    top = max(hi, g) + 0.05
-    bottom = min(lo, g) - 0.05
+    ground = panels.get("ground")  # (x, z) of a terrain's profile, or the level g
+    top = max(hi, g if ground is None else float(ground[1].max())) + 0.05
+    bottom = min(lo, g if ground is None else float(ground[1].min())) - 0.05
 
     n = len(shapes)
     aspect = (top - bottom) / (2 * half)
@@ -196,8 +205,12 @@ def draw_snapshots(panels, path) -> Path:
     axes = fig.subplots(1, n, squeeze=False)[0]
     for k, (ax, items, xs) in enumerate(zip(axes, shapes, spans, strict=True)):
         xc = 0.5 * (xs.min() + xs.max())
-        ax.axhspan(bottom, g, color="0.85", lw=0)
-        ax.axhline(g, color="0.3", lw=0.8)
+        if ground is None:
+            ax.axhspan(bottom, g, color="0.85", lw=0)
+            ax.axhline(g, color="0.3", lw=0.8)
+        else:
+            ax.fill_between(ground[0], bottom, ground[1], color="0.85", lw=0)
+            ax.plot(ground[0], ground[1], color="0.3", lw=0.8)
         # Painter's order: far (large y, the robot's left) first, near (right side) on top.
         # One collection (drawn in order) instead of a patch per shape: the same pixels.
         order = sorted(items, key=lambda it: -it[0])
