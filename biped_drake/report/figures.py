@@ -57,8 +57,6 @@ _COLORS = {RIGHT: "tab:red", LEFT: "tab:blue"}
 
 def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
     """Return path, where Fig. 8 is saved: the ZMP over the footprints, top view (x, y [m])."""
-    from matplotlib.patches import Patch
-
     L = check_log(log)
     s = L["support"]
     fig = _figure(figsize=(10, 4))
@@ -67,20 +65,27 @@ def plot_zmp(log, path, *, size=SOLE_SIZE) -> Path:
     zmp = np.where((s == NONE)[:, None], np.nan, L["zmp"][:, :2])
     ax.plot(L["com"][:, 0], L["com"][:, 1], color="0.5", ls="--", lw=1.0, label="COM")
     ax.plot(zmp[:, 0], zmp[:, 1], color="k", lw=1.0, label="ZMP")
+    _finish_top_view(ax, "Trajectory of the zero moment point (cf. paper Fig. 8)", "upper left", 4)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _finish_top_view(ax, title: str, loc: str, ncol: int) -> None:
+    """Add the footprints' legend entries to ax's, equal axes in x, y [m], the title, a grid."""
+    from matplotlib.patches import Patch
+
     handles, _ = ax.get_legend_handles_labels()
     handles += [
         Patch(color=_COLORS[RIGHT], alpha=0.3, label="right footprint"),
         Patch(color=_COLORS[LEFT], alpha=0.3, label="left footprint"),
     ]
-    ax.legend(handles=handles, loc="upper left", fontsize="small", ncol=4)
+    ax.legend(handles=handles, loc=loc, fontsize="small", ncol=ncol)
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title("Trajectory of the zero moment point (cf. paper Fig. 8)")
+    ax.set_title(title)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
 
 
 def _draw_footprints(ax, L, size) -> None:
@@ -103,8 +108,6 @@ def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
     """Return path, where the top view of a planned walk (steered, or over known terrain) is
     saved (x, y [m]): the footprints, the COM and its commanded path, the body's heading
     against the command each second, and the terrain's height contours [m] when given."""
-    from matplotlib.patches import Patch
-
     L = check_log(log)
     t, com, ref, psi = L["t"], L["com"], L["com_ref"], L["heading_ref"]
     A = L["x"][:, 3:12]
@@ -134,18 +137,8 @@ def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
             color=color, angles="xy", scale_units="xy", scale=1.0 / arrow, width=0.004,
             label=f"{label}, every 1 s",
         )  # fmt: skip
-    handles, _ = ax.get_legend_handles_labels()
-    handles += [
-        Patch(color=_COLORS[RIGHT], alpha=0.3, label="right footprint"),
-        Patch(color=_COLORS[LEFT], alpha=0.3, label="left footprint"),
-    ]
-    ax.legend(handles=handles, loc="best", fontsize="small")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("Path of the walk, top view" + (": the known ground shaded" if shaded else ""))
-    ax.grid(True, alpha=0.3)
+    title = "Path of the walk, top view" + (": the known ground shaded" if shaded else "")
+    _finish_top_view(ax, title, "best", 1)
     fig.tight_layout()
     return _save(fig, path)
 
