@@ -219,6 +219,20 @@ def test_solver_failure_names_reason():
         )
 
 
+def test_a_jam_drops_the_position_correction_when_asked():
+    """Two walls pinching a penetrated box give no minimum (pushing both points apart along
+    their line is free and lowers the cost): with relax_targets the positive normal targets
+    are dropped and the step solved (no motion, counted in num_relaxed), instead of raising."""
+    pts = np.array([[0.1, 0.0, 0.0], [-0.1, 0.0, 0.0]])
+    walls = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    solver = ImpulseSolver(0.3, 0.0, relax_targets=True)
+    result = solver.solve(
+        H_BOX, box_jacobians(pts), walls, np.zeros(6), np.zeros(6), np.array([0.1, 0.1])
+    )
+    np.testing.assert_allclose(result.v_plus, 0.0, atol=1e-9)
+    assert solver.num_relaxed == 1
+
+
 def test_hot_path_rejects_indefinite_mass_matrix():
     """The unvalidated hot path raises ValueError (the plant's defined failure) for H < 0."""
     with pytest.raises(ValueError, match="positive definite"):

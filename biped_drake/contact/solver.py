@@ -36,6 +36,9 @@ from biped_drake.contact.problem import (
 __all__ = ["ImpulseSolver", "solve_impulse"]
 
 _RETRY_STATUSES = ("AlmostSolved", "MaxIterations", "NumericalError", "InsufficientProgress")
+# Clarabel's "no minimum": a ray f in the cones with K f = 0 (Q_1 f = 0) and q_1 . f < 0,
+# possible only when some normal target is > 0 (q_1 . f = -sum target_i f_n,i there).
+_UNBOUNDED_STATUSES = ("DualInfeasible", "AlmostDualInfeasible")
 
 
 class ImpulseSolver:
@@ -52,7 +55,9 @@ class ImpulseSolver:
     sends every uncertified step to Clarabel directly. ``tolerance``: the relative KKT
     tolerance of every certificate (of |q_1|_max) and Clarabel's gap/feasibility tolerances
     (on the problem scaled by max diag Q_1 and |q_1|_max); ``max_iterations``: Clarabel's
-    max_iter. Counters: num_stick, num_active_set, num_interior_point, num_clarabel.
+    max_iter; ``relax_targets``: when Clarabel finds the problem unbounded (a jam), drop the
+    positive normal targets and solve again instead of raising. Counters: num_stick,
+    num_active_set, num_interior_point, num_clarabel, num_relaxed.
     """
 
     def __init__(
@@ -67,6 +72,7 @@ class ImpulseSolver:
         tolerance: float = 1e-8,
         interior_point: bool = True,
         max_interior_point: int = _IPM_ITERATIONS,
+        relax_targets: bool = False,
     ):
         self.friction = _check_friction(friction)
         self.restitution = _check_restitution(restitution)
@@ -87,6 +93,7 @@ class ImpulseSolver:
         self.interior_point = bool(interior_point)
         self.max_active_set = int(max_active_set)
         self.max_interior_point = int(max_interior_point)
+        self.relax_targets = bool(relax_targets)  # see `_after_setup`; False: raise instead
         self.tolerance = tolerance
         self._solver = ClarabelSolver()
         if not self._solver.available():  # pragma: no cover - Clarabel ships with Drake
@@ -102,6 +109,7 @@ class ImpulseSolver:
         self.num_active_set = 0  # number of problems certified by the active set so far
         self.num_interior_point = 0  # number of certified compiled interior-point solves
         self.num_clarabel = 0  # number of Clarabel solves so far
+        self.num_relaxed = 0  # number of steps whose positive normal targets were dropped
 
     def _workspace(self, m: int, nv: int) -> tuple:
         """Return the work arrays of `_setup_and_stick` for m points and nv velocities."""
@@ -201,6 +209,19 @@ class ImpulseSolver:
                 else:
                     f = None
         if f is None:
+            relaxable = self.relax_targets and bool((target > 0.0).any())
+            f, iterations = self._clarabel(Q, q, m, d, relaxable)
+        if f is None:
+            # Unbounded (a jam: impulses in the cones with zero net effect, K f = 0, e.g.
+            # two points of one foot pushed apart by opposite tile walls along a line inside
+            # both cones) because the positive targets (position correction, restitution)
+            # ask what no motion gives. Drop them: with target <= 0, q_1 . f >= 0 on every
+            # such ray, so the velocity-level problem always has a minimum.
+            self.num_relaxed += 1
+            for i in range(m):
+                if target[i] > 0.0:
+                    q[d * i + d - 1] += target[i]
+                    target[i] = 0.0
             f, iterations = self._clarabel(Q, q, m, d)
         _finish(L, GT, v_free, f, R_WC, up, d, v_plus, f_C, f_W)  # Eq 66
         return method, iterations
@@ -229,8 +250,9 @@ class ImpulseSolver:
             self._programs[m] = entry
         return entry
 
-    def _clarabel(self, Q, q, m, d):
-        """Return (f (d m,), iterations) from Clarabel on the scaled problem, or raise.
+    def _clarabel(self, Q, q, m, d, relaxable=False):
+        """Return (f (d m,), iterations) from Clarabel on the scaled problem, or raise
+        (relaxable: return (None, iterations) instead when it is unbounded).
 
         Q = Q_1 = G^T G (G = L^-1 K_C, L the Cholesky factor of H): exactly PSD, so the
         solver needs no regularization and returns a central (evenly distributed) optimum
@@ -251,6 +273,8 @@ class ImpulseSolver:
             status = result.get_solver_details().status
             iterations += result.get_solver_details().iterations
         self.num_clarabel += 1
+        if relaxable and status in _UNBOUNDED_STATUSES:
+            return None, iterations
         if not result.is_success():
             raise RuntimeError(
                 f"contact impulse problem ({m} points) not solved: Clarabel status {status} "

@@ -152,6 +152,7 @@ class ImpulsePlant(LeafSystem):
             max_active_set=max_active_set,
             max_iterations=max_iterations,
             interior_point=interior_point,
+            relax_targets=True,  # a jam drops the position correction, not the run
         )
         self.robot = robot
         self.time_step = h
