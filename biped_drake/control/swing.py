@@ -136,7 +136,7 @@ def swing_extension(late: float, speed: float) -> tuple[float, float]:
 
 # Phases of the clearance swing (known terrain): the rise ends, the horizontal move starts
 # and ends, the descent starts (fractions of the swing).
-CLEARANCE_PHASES = (0.4, 0.15, 0.85, 0.6)
+CLEARANCE_PHASES = (0.35, 0.1, 0.9, 0.65)
 
 
 def _quintic_step(r: float) -> tuple[float, float]:
