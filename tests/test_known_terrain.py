@@ -226,3 +226,38 @@ def test_snapshots_draw_the_known_grounds_profile(tmp_path):
     np.testing.assert_array_equal(z, STAIRS.height(np.stack([x, np.zeros_like(x)], axis=-1)))
     assert x.min() < 0.5 and x.max() > 1.4 and z.max() > 0.25  # across three risers
     assert draw_snapshots(panels, tmp_path / "s.png").stat().st_size > 10_000
+
+
+def test_the_swing_over_terrain_is_planned_once_per_step():
+    """TerrainSwing: none on level ground (Eqs 43-44 then), over a riser the top is the upper
+    tread plus the swing height and the sole's frames are level (no turn); on a ramp the
+    landing's frame turns the sole by the slope; a repeated plan is the cached answer."""
+    from biped_drake.control.footholds import TerrainSwing
+    from biped_drake.control.plan import PLAN_P_LAND, PLAN_P_SWING0, PLAN_SIZE, PLAN_STEP
+
+    plan = np.zeros(PLAN_SIZE)
+    plan[PLAN_STEP] = 3
+    plan[PLAN_P_SWING0], plan[PLAN_P_LAND] = [0.2, 0.06, 0.0], [0.45, 0.06, 0.0]
+    assert TerrainSwing(STAIRS, 0.04, 0.1).of(plan) is None
+    plan[PLAN_P_SWING0], plan[PLAN_P_LAND] = [0.68, 0.06, 0.0], [0.95, 0.06, 0.1]
+    swing = TerrainSwing(STAIRS, 0.04, 0.1)
+    top, R0, rot = swing.of(plan)
+    assert top == pytest.approx(0.14) and np.allclose(R0, np.eye(3)) and np.allclose(rot, 0)
+    assert swing.of(plan.copy())[0] is top  # cached
+    a = math.radians(12.0)
+    ramp = Ramp(a, 0.8)
+    plan[PLAN_P_SWING0], plan[PLAN_P_LAND] = [0.6, 0.06, 0.0], [1.0, 0.06, 0.2 * math.tan(a)]
+    _, R0, rot = TerrainSwing(ramp, 0.04, 0.1).of(plan)
+    np.testing.assert_allclose(R0, np.eye(3), atol=1e-15)
+    np.testing.assert_allclose(rot, [0.0, -a, 0.0], atol=1e-12)  # pitch toe-up by the slope
+
+
+@pytest.mark.slow
+def test_known_stairs_with_touchdown_by_contact():
+    """Five 10 cm stairs up at 0.3 m/s with gait.touchdown contact (its early-touchdown test
+    reads the swing over the terrain): completed at the command's speed, steps on time."""
+    g = GaitConfig(velocity=0.3, touchdown="contact")
+    result = run_walk(WalkConfig(terrain="stairs:0.1,0.3", verify_every=0, gait=g))
+    assert result.outcome == "completed", result.summary()
+    assert result.metrics["mean_speed"] == pytest.approx(0.3, rel=0.1)
+    assert result.metrics["steps"] == 17

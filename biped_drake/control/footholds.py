@@ -11,7 +11,7 @@ surface normal and a yaw into the sole's orientation R_WS (its z along the norma
 the heading projected onto the plane), and `clearance_height` is the highest ground under
 the sole's path between two footholds. Frames: W [m, rad].
 
-Imports: numpy, biped_drake.model.terrain.
+Imports: numpy, biped_drake (control.plan, model.terrain, rotation).
 """
 
 from __future__ import annotations
@@ -20,11 +20,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from biped_drake.control.plan import PLAN_P_LAND, PLAN_P_SWING0, PLAN_STEP, PLAN_YAW
 from biped_drake.model.terrain import Flat, Terrain
+from biped_drake.rotation import rotation_log
 
 __all__ = [
+    "CLEARANCE_MARGIN",
     "PLANE_TOL",
     "Stand",
+    "TerrainSwing",
     "clearance_height",
     "is_flat_ground",
     "snap_foothold",
@@ -122,3 +126,38 @@ def clearance_height(terrain: Terrain, p0, p1, half_length: float, n: int = 41) 
     u = d / length if length > 0.0 else np.zeros(2)
     s = np.linspace(-half_length, length + half_length, n)
     return float(np.max(terrain.height(a + s[:, None] * u)))
+
+
+CLEARANCE_MARGIN = 0.005  # [m] ground this far beyond the soles' ends (at lift-off, landing) counts
+
+
+class TerrainSwing:
+    """The swing over known terrain of a footstep plan (`control.plan`), cached per step:
+    `of(plan)` returns None where Eqs 43-44 do (level ground between the soles), else (top
+    [m], R_WS at lift-off, the rotation vector [rad] from it to the landing's sole frame, W)
+    for `control.swing.clearance_swing`: the foot rises to the highest ground under its path
+    plus swing_height [m]. One for the leg controller (the reference) and one for the
+    footstep planner (its touchdown-by-contact test of the same reference)."""
+
+    def __init__(self, terrain: Terrain, swing_height: float, half_length: float):
+        self.terrain, self.swing_height = terrain, float(swing_height)
+        self.reach = float(half_length) + CLEARANCE_MARGIN
+        self._key, self._over = None, None
+
+    def of(self, plan):
+        """Return the swing over the terrain of plan (see the class), or None."""
+        p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
+        key = (plan[PLAN_STEP], *p1, *p0)
+        if key == self._key:
+            return self._over
+        ground = clearance_height(self.terrain, p0, p1, self.reach)
+        n0, n1 = self.terrain.normal(np.stack([p0[:2], p1[:2]]))
+        level = abs(p1[2] - p0[2]) < 1e-3 and ground < max(p0[2], p1[2]) + 1e-3
+        tilted = n0[2] < 1.0 - 1e-9 or n1[2] < 1.0 - 1e-9
+        over = None
+        if not level or tilted:
+            _, yaw0, yaw1 = plan[PLAN_YAW]
+            R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
+            over = (max(ground, p0[2], p1[2]) + self.swing_height, R0, rotation_log(R1 @ R0.T))
+        self._key, self._over = key, over
+        return over

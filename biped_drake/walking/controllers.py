@@ -34,7 +34,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from biped_drake._jit import kernel
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
-from biped_drake.control.footholds import clearance_height, surface_frame
+from biped_drake.control.footholds import TerrainSwing
 from biped_drake.control.plan import (
     PLAN_LAND_RATE,
     PLAN_P_LAND,
@@ -62,11 +62,9 @@ from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.legs import Leg, solve_leg_ik_velocity
 from biped_drake.model.robot import RobotModel
-from biped_drake.rotation import rodrigues, rotation_log
+from biped_drake.rotation import rodrigues
 
 _log = logging.getLogger(__name__)
-
-CLEARANCE_MARGIN = 0.005  # [m] ground this far beyond the soles' ends (at lift-off, landing) counts
 
 
 @kernel
@@ -272,7 +270,8 @@ class LegController(_UpperLayer):
         self.robot, self.legs, self.schedule = robot, legs, schedule
         # the known terrain (None: flat): swings over its heights, soles along its normals
         self.terrain = terrain
-        self._swing_plan = (None, None)  # (the plan's step and landing, its swing over terrain)
+        half = legs[LEFT].foot.half_length
+        self._over = None if terrain is None else TerrainSwing(terrain, swing_height, half)
         self.arm_swing = arm_swing
         self.rs = RobotState(robot)
         self.N = robot.num_joints
@@ -332,7 +331,7 @@ class LegController(_UpperLayer):
         if plan is None:
             plan = self.plan_port.Eval(context)
         swing = self.legs[other(int(plan[PLAN_STANCE]))]
-        over = self._over_terrain(plan, swing) if self.terrain is not None else None
+        over = self._over.of(plan) if self._over is not None else None
         if over is None:  # Eqs 43-44
             p_ref, v_ref = swing_reference(
                 plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
@@ -356,8 +355,8 @@ class LegController(_UpperLayer):
         V_ref[3:] = v_ref
         R_ref = self._eye
         _, yaw0, yaw1 = plan[PLAN_YAW]
-        if over is not None and over[1] is not None:  # the sole turns onto the landing's slope
-            R0, rot = over[1]
+        if over is not None:  # the sole turns onto the landing's slope
+            _, R0, rot = over
             s, ds = clearance_phase(m)
             R_ref = rodrigues(s * rot) @ R0
             V_ref[:3] = ds * rot / self.schedule.swing_duration
@@ -380,28 +379,6 @@ class LegController(_UpperLayer):
         new[3 * N] = t
         self._swing_arms(context, t, new, x, v)
         ref.SetFromVector(new)
-
-    def _over_terrain(self, plan, swing: Leg):
-        """Return the swing over the known terrain of this plan, or None where Eqs 43-44 do
-        (level ground between the soles): (top [m], None or (R_WS at lift-off, the rotation
-        vector [rad] from it to the landing's sole frame, W)). Cached per step and landing."""
-        key = (plan[PLAN_STEP], *plan[PLAN_P_LAND], *plan[PLAN_P_SWING0])
-        if self._swing_plan[0] == key:
-            return self._swing_plan[1]
-        p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
-        reach = swing.foot.half_length + CLEARANCE_MARGIN
-        ground = clearance_height(self.terrain, p0, p1, reach)
-        n0, n1 = self.terrain.normal(np.stack([p0[:2], p1[:2]]))
-        level = abs(p1[2] - p0[2]) < 1e-3 and ground < max(p0[2], p1[2]) + 1e-3
-        tilted = n0[2] < 1.0 - 1e-9 or n1[2] < 1.0 - 1e-9
-        over = None
-        if not level or tilted:
-            _, yaw0, yaw1 = plan[PLAN_YAW]
-            R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
-            top = max(ground, p0[2], p1[2]) + self.swing_height
-            over = (top, (R0, rotation_log(R1 @ R0.T)))
-        self._swing_plan = (key, over)
-        return over
 
     def _swing_arms(self, context, t, new, x=None, v=None) -> None:
         """new <- the shoulders' references of the arm swing (none without one)."""

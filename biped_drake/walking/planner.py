@@ -18,7 +18,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake.control import dipm
-from biped_drake.control.footholds import snap_foothold
+from biped_drake.control.footholds import TerrainSwing, snap_foothold
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_COP,
@@ -48,7 +48,7 @@ from biped_drake.control.step_adjust import (
     landing_error,
 )
 from biped_drake.control.step_mpc import StepPlacement
-from biped_drake.control.swing import swing_reference
+from biped_drake.control.swing import clearance_swing, swing_reference
 from biped_drake.gait import LEFT, GaitSchedule, TickPhases
 from biped_drake.model import dynamics
 from biped_drake.model.legs import Leg
@@ -88,6 +88,9 @@ class FootstepPlanner(LeafSystem):
         # move answered by the step's pivot up to cop_limit [m] (the ankle strategy)
         self.terrain, self.cop_limit = terrain, float(cop_limit)
         self._sole = (legs[LEFT].foot.half_length, legs[LEFT].foot.half_width)
+        self._terrain_swing = None  # the swing reference over the known terrain (by contact)
+        if terrain is not None and touchdown is not None:
+            self._terrain_swing = TerrainSwing(terrain, touchdown.swing_height, self._sole[0])
         if not 0.0 <= disturbance_gain < 1.0:
             raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
         self.disturbance_gain = float(disturbance_gain)
@@ -160,10 +163,7 @@ class FootstepPlanner(LeafSystem):
             held = held + 1.0 if loaded else 0.0  # ticks the sole has been loaded in a row
             high = False  # the swing reference still above the final descent
             if local < n_T:
-                z = swing_reference(
-                    old[PLAN_P_SWING0], old[PLAN_P_LAND], td.swing_height,
-                    self._clock.swing_phase(old, n + 1), self.schedule.swing_duration,
-                )[0][2]  # fmt: skip
+                z = self._swing_z(old, self._clock.swing_phase(old, n + 1))
                 high = z - old[PLAN_P_LAND][2] > td.early_height
             touched = touched or (loaded and not high)  # a touch in the final descent
             discrete_state.get_mutable_vector(self._touched).SetFromVector([touched, held])
@@ -179,6 +179,16 @@ class FootstepPlanner(LeafSystem):
                 return
         if self.adjustment is not None and n % self.adjustment.control_ticks == 0:
             self._adjust(context, discrete_state)
+
+    def _swing_z(self, plan, m: float) -> float:
+        """Return the swing reference's height [m] at phase m: the leg controller's (Eq 44,
+        or the swing over the known terrain)."""
+        td, T_sw = self.touchdown, self.schedule.swing_duration
+        p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
+        over = self._terrain_swing.of(plan) if self._terrain_swing is not None else None
+        if over is None:
+            return float(swing_reference(p0, p1, td.swing_height, m, T_sw)[0][2])
+        return float(clearance_swing(p0, p1, over[0], m, T_sw)[0][2])
 
     def _decide(self, context, discrete_state, n: int, step: int, stance: int) -> None:
         """Start step `step` (stance foot `stance`) at tick n + 1: its plan (Eq 39 / the
