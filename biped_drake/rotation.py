@@ -36,9 +36,24 @@ __all__ = [
     "rotation_log",
     "rotation_log_into",
     "skew",
+    "turn_xy",
+    "yaw_matrix",
 ]
 
 ROTATION_TOL = 1e-6  # max |R^T R - I| accepted as a rotation matrix (float32-ish inputs)
+
+
+def yaw_matrix(psi: float) -> np.ndarray:
+    """Return R_z(psi) (3, 3): a rotation by psi [rad] about z."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def turn_xy(a, psi: float) -> np.ndarray:
+    """Return the horizontal vectors a (2,) or (2, n) (rows x, y) turned by psi [rad] about z:
+    R_z(psi)'s upper block times a (psi < 0 turns W coordinates into a frame at -psi)."""
+    c, s = math.cos(psi), math.sin(psi)
+    return np.array([c * a[0] - s * a[1], s * a[0] + c * a[1]])
 
 
 def skew(a: np.ndarray) -> np.ndarray:

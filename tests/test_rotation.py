@@ -81,3 +81,20 @@ def test_quaternion_round_trip():
         np.testing.assert_allclose(rotation.rotation_from_quaternion(p), R, atol=1e-15)
         q_unit = q / np.linalg.norm(q) * np.sign(q[0])
         np.testing.assert_allclose(p, q_unit, atol=1e-15)
+
+
+def test_turn_xy_is_the_yaw_rotations_horizontal_block():
+    """turn_xy(a, psi) equals R_z(psi)[:2, :2] @ a (vectors and columns, 1e-15), yaw_matrix
+    is Drake's RotationMatrix.MakeZRotation, and turning by -psi undoes it."""
+    from pydrake.math import RotationMatrix
+
+    from biped_drake.rotation import turn_xy, yaw_matrix
+
+    rng = np.random.default_rng(11)
+    for psi in rng.uniform(-4.0, 4.0, 10):
+        R = yaw_matrix(psi)
+        np.testing.assert_allclose(R, RotationMatrix.MakeZRotation(psi).matrix(), atol=1e-15)
+        a = rng.normal(size=(2, 5))
+        np.testing.assert_allclose(turn_xy(a, psi), R[:2, :2] @ a, atol=1e-15)
+        np.testing.assert_allclose(turn_xy(a[:, 0], psi), R[:2, :2] @ a[:, 0], atol=1e-15)
+        np.testing.assert_allclose(turn_xy(turn_xy(a, psi), -psi), a, atol=1e-14)

@@ -17,7 +17,8 @@ import pytest
 
 from biped_drake.config import CommandConfig, ConfigError, GaitConfig, WalkConfig
 from biped_drake.control import dipm
-from biped_drake.control.steering import Command, SteeredGait, step_commands, yaw_matrix
+from biped_drake.control.steering import Command, SteeredGait, step_commands
+from biped_drake.rotation import yaw_matrix
 from biped_drake.walking.run import run_walk
 
 OMEGA, T, T0, W = dipm.lipm_omega(0.464), 0.5, 1.0, 0.12

@@ -26,10 +26,9 @@ from biped_drake.viz.meshcat import (
     WalkMarkers,
     _rotation_z_to,
     add_visualization,
-    draw_footholds,
     make_meshcat,
 )
-from biped_drake.viz.terrain import draw_terrain
+from biped_drake.viz.terrain import draw_footholds, draw_terrain
 
 h = 2.0**-10  # [s] plant step, exact in binary (DESIGN, drake#15021)
 DROP = 0.05  # [m] initial height of the soles above the ground

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from biped_drake.model.dynamics import GRAVITY
+from biped_drake.rotation import turn_xy
 
 __all__ = [
     "FootPlacementPlanner",
@@ -515,12 +516,10 @@ class FootPlacementPlanner:
         """Return the landing point u (2,) [m], W, with next_landing's clamps applied in the
         heading frame of step k + 1 (a steered gait: `control.steering`)."""
         psi = self.gait.step_heading(k + 1)
-        c, s = np.cos(psi), np.sin(psi)
-        d = u - p_g
-        dx, dy = c * d[0] + s * d[1], -s * d[0] + c * d[1]  # R(psi)^T d
+        dx, dy = turn_xy(u - p_g, -psi)  # the landing's heading frame
         if self.max_step_length is not None:
             dx = float(np.clip(dx, -self.max_step_length, self.max_step_length))
         if self.lateral_width is not None:
             sigma = int(self.gait.support_sign(k + 1))
             dy = sigma * float(np.clip(sigma * dy, *self.lateral_width))
-        return p_g + np.array([c * dx - s * dy, s * dx + c * dy])
+        return p_g + turn_xy((dx, dy), psi)

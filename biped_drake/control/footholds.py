@@ -92,12 +92,11 @@ def snap_foothold(terrain: Terrain, p_xy, yaw: float, half_length: float, half_w
     p = np.asarray(p_xy, dtype=float)[:2]
     d = np.array([np.cos(yaw), np.sin(yaw)])
     offsets = np.arange(SNAP_STEP, reach + 0.5 * SNAP_STEP, SNAP_STEP)
-    order = np.ravel(np.column_stack([offsets, -offsets]))
-    if toward is not None:
+    order = np.ravel(np.column_stack([offsets, -offsets]))  # nearest first, both ways
+    if toward is not None:  # those toward the planned foothold, up to it, first
         ahead = float((np.asarray(toward, dtype=float)[:2] - p) @ d)
-        sign = 1.0 if ahead >= 0.0 else -1.0
-        first = offsets[offsets <= abs(ahead) + 0.5 * SNAP_STEP] * sign
-        order = np.concatenate([first, [o for o in order if o not in set(first)]])
+        side = (order * ahead >= 0.0) & (np.abs(order) <= abs(ahead) + 0.5 * SNAP_STEP)
+        order = np.concatenate([order[side], order[~side]])
     for off in np.concatenate([[0.0], order]):
         if ahead_of is not None and (p + off * d - ahead_of[0]) @ d < ahead_of[1]:
             continue

@@ -25,6 +25,7 @@ from biped_drake.control.plan import (
     PLAN_STEP,
 )
 from biped_drake.gait import GaitSchedule, quintic, smoothstep
+from biped_drake.rotation import yaw_matrix
 
 __all__ = ["WalkingReference"]
 
@@ -73,7 +74,7 @@ class WalkingReference:
         if not self._steered:
             return self._upright, self._still
         psi, rate = self.gait.heading(t)
-        return steering.yaw_matrix(float(psi)), np.array([0.0, 0.0, float(rate)])
+        return yaw_matrix(float(psi)), np.array([0.0, 0.0, float(rate)])
 
     def headings(self, t) -> np.ndarray | None:
         """Return the commanded heading psi [rad] (T,) at the times t (T,) [s] (a steered

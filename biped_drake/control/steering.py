@@ -37,7 +37,7 @@ import numpy as np
 
 from biped_drake.control import dipm, footholds
 
-__all__ = ["MARGIN", "Command", "SteeredGait", "step_commands", "yaw_matrix"]
+__all__ = ["MARGIN", "Command", "SteeredGait", "step_commands"]
 
 MARGIN = 30  # steps planned past each end of the queried range (a^30 < 1e-30 of a step)
 MIN_STRIDE = 0.01  # [m] a nominal stride below this (stepping in place) needs no progress
@@ -69,12 +69,6 @@ def step_commands(commands, t0: float, T: float, n_steps: int) -> np.ndarray:
     # 1e-9 T: a command given at a step's start time (in floating point) applies to it
     idx = np.searchsorted(times, t_k + 1e-9 * T, side="right") - 1
     return values[np.maximum(idx, 0)]
-
-
-def yaw_matrix(phi: float) -> np.ndarray:
-    """Return R_z(phi) (3, 3): a rotation by phi [rad] about world z."""
-    c, s = math.cos(phi), math.sin(phi)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class SteeredGait:

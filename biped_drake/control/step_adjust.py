@@ -38,6 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from biped_drake.rotation import turn_xy
+
 __all__ = ["StepLimits", "adjusted_landing", "capture_point", "filtered_landing", "landing_error"]
 
 
@@ -90,17 +92,12 @@ def adjusted_landing(nominal, delta, stance, sigma: int, limits: StepLimits, pre
     z), moved from previous by at most max_foot_speed * dt."""
     p = np.asarray(nominal, float)[:2] + np.asarray(delta, float)[:2]
     st = np.asarray(stance, float)[:2]
-    c, s = math.cos(heading), math.sin(heading)
-    r = p - st
-    x, y = c * r[0] + s * r[1], -s * r[0] + c * r[1]  # the reach's frame
+    x, y = turn_xy(p - st, -heading)  # the reach's frame
     L = limits.max_step_length
     x = min(max(x, -L), L)
     lo, hi = limits.lateral_width
     y = sigma * min(max(sigma * y, lo), hi)
-    if heading == 0.0:  # W itself (bitwise: no turn of the clamped offsets)
-        p = st + np.array([x, y])
-    else:
-        p = st + np.array([c * x - s * y, s * x + c * y])
+    p = st + turn_xy((x, y), heading)
     prev = np.asarray(previous, float)[:2]
     step = p - prev
     norm = math.hypot(step[0], step[1])

@@ -58,6 +58,7 @@ import numpy as np
 
 from biped_drake.control.dipm import FootPlacementPlanner
 from biped_drake.control.qp_active_set import NEED_SOLVER, solve_qp
+from biped_drake.rotation import turn_xy
 
 __all__ = ["StepPlacement"]
 
@@ -170,9 +171,7 @@ class StepPlacement:
         if heading is not None:  # the later steps' bounds in their own heading frames
             for j in range(1, N):
                 d = planner.command(k + 1 + j)[:, 2] - planner.command(k + j)[:, 2]
-                psi = planner.gait.step_heading(k + 1 + j)
-                c_, s_ = math.cos(psi), math.sin(psi)
-                base[j] = c_ * d[1] - s_ * d[0] if self.plane == 1 else c_ * d[0] + s_ * d[1]
+                base[j] = turn_xy(d, -planner.gait.step_heading(k + 1 + j))[self.plane]
         if self.plane == 1:
             sigma = np.array([planner.gait.support_sign(k + 1 + j) for j in range(N)], float)
         else:
@@ -192,10 +191,7 @@ class StepPlacement:
         """Return the commanded DIPM state (3,) of step k in this plane: of W, or of W turned
         by heading [rad] (its rows x, y turned back by -heading)."""
         rows = self.planner.command(k)  # (2, 3): x, y rows of [p_c, pdot_c, p_g]
-        if heading is None:
-            return rows[self.plane]
-        c, s = math.cos(heading), math.sin(heading)
-        return c * rows[1] - s * rows[0] if self.plane == 1 else c * rows[0] + s * rows[1]
+        return rows[self.plane] if heading is None else turn_xy(rows, -heading)[self.plane]
 
     def landing(self, k: int, p_cy: float, v_cy: float, p_gy: float, shift_y: float = 0.0):
         """Return the landing point [m] (W, the plane's coordinate) of the swing foot of step

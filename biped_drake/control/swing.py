@@ -28,6 +28,7 @@ __all__ = [
     "CLEARANCE_PHASES",
     "clearance_phase",
     "clearance_swing",
+    "cosine_blend",
     "swing_acceleration",
     "swing_kernel",
     "swing_position",
@@ -58,6 +59,12 @@ def swing_kernel(p0, p1, height, m, duration, out) -> None:  # pragma: no cover 
             out[j, 2, i] /= duration * duration
 
 
+def cosine_blend(m: float) -> tuple[float, float]:
+    """Return (s, ds/dm) of Eq 43's blend s(m) = (1 - cos(pi m)) / 2 at the phase m."""
+    a = math.pi * float(m)
+    return 0.5 * (1.0 - math.cos(a)), 0.5 * math.pi * math.sin(a)
+
+
 def swing_reference(p_start, p_end, height: float, m: float, duration: float, p_end_rate=None):
     """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m.
 
@@ -72,7 +79,7 @@ def swing_reference(p_start, p_end, height: float, m: float, duration: float, p_
     p, v = out[0, 0], out[0, 1]
     if p_end_rate is not None:
         r = np.asarray(p_end_rate, float)
-        v[: r.shape[0]] += 0.5 * (1.0 - math.cos(math.pi * float(m))) * r  # s(m) dp_1/dt
+        v[: r.shape[0]] += cosine_blend(m)[0] * r  # s(m) dp_1/dt
     return p, v
 
 

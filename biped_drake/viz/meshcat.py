@@ -58,7 +58,7 @@ from biped_drake.gait import LEFT, RIGHT
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.terrain import Flat, Terrain
 from biped_drake.report.metrics import zmp
-from biped_drake.viz.terrain import GROUND_EXTENT, draw_terrain
+from biped_drake.viz.terrain import GROUND_EXTENT, draw_footholds, draw_terrain
 
 _log = logging.getLogger(__name__)
 
@@ -67,7 +67,6 @@ __all__ = [
     "Visualization",
     "WalkMarkers",
     "add_visualization",
-    "draw_footholds",
     "make_meshcat",
 ]
 
@@ -567,32 +566,6 @@ def add_visualization(
     return Visualization(
         meshcat, scene_graph, geometry_plant, to_q, to_pose, visualizer, markers, period
     )
-
-
-def draw_footholds(meshcat: Meshcat, robot, positions, rotations, extent=GROUND_EXTENT):
-    """Draw the planned footholds (sole centres (K, 3) [m] and orientations R_WS (K, 3, 3),
-    W) as thin grey soles under `{MARKERS}_footholds`; return extent ((x_min, x_max),
-    (y_min, y_max)) [m] grown to hold them with 1 m to spare."""
-    P = np.asarray(positions, dtype=float).reshape(-1, 3)
-    R = np.asarray(rotations, dtype=float)
-    if R.shape != (P.shape[0], 3, 3) or not (np.all(np.isfinite(P)) and np.all(np.isfinite(R))):
-        raise ValueError(
-            f"footholds must be finite (K, 3) positions and (K, 3, 3) rotations, got {P.shape}"
-            f" and {R.shape}"
-        )
-    path = f"{MARKERS}_footholds"
-    meshcat.Delete(path)
-    foot = robot.feet[0]
-    box = Box(2 * foot.half_length, 2 * foot.half_width, 0.002)
-    for k in range(P.shape[0]):
-        meshcat.SetObject(f"{path}/{k}", box, Rgba(0.15, 0.15, 0.15, 0.25))
-        X = RigidTransform(RotationMatrix(R[k]), P[k] + 0.001 * R[k][:, 2])
-        meshcat.SetTransform(f"{path}/{k}", X)
-    (x0, x1), (y0, y1) = np.asarray(extent, dtype=float).reshape(2, 2)
-    if P.shape[0]:
-        x0, x1 = min(x0, P[:, 0].min() - 1.0), max(x1, P[:, 0].max() + 1.0)
-        y0, y1 = min(y0, P[:, 1].min() - 1.0), max(y1, P[:, 1].max() + 1.0)
-    return ((x0, x1), (y0, y1))
 
 
 def _connect_first3(builder, src, dst, name: str) -> None:

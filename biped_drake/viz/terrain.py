@@ -1,5 +1,6 @@
 """Meshcat drawing of the terrain: planar ground as a checkered slab, other terrains from the
-boxes of their collision geometry (`Terrain.boxes`), so the view matches what the plants touch.
+boxes of their collision geometry (`Terrain.boxes`), so the view matches what the plants touch;
+and the planned footholds on it (`draw_footholds`).
 
 Imports: numpy, pydrake.geometry, pydrake.math, biped_drake.model.terrain.
 """
@@ -14,9 +15,10 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from biped_drake.model.terrain import Flat, Slope, Terrain
 
-__all__ = ["GROUND_EXTENT", "TERRAIN", "draw_terrain"]
+__all__ = ["FOOTHOLDS", "GROUND_EXTENT", "TERRAIN", "draw_footholds", "draw_terrain"]
 
 TERRAIN = "terrain"  # Meshcat path (under /drake) of the ground
+FOOTHOLDS = "biped_footholds"  # Meshcat path (under /drake) of the planned footholds
 GROUND_EXTENT = ((-1.0, 5.0), (-1.5, 1.5))  # default ground area (x, y) [m]
 _GROUND_RGBA = Rgba(0.50, 0.54, 0.48, 1.0)
 _TILE_LIGHT = np.array([0.78, 0.80, 0.76])
@@ -140,3 +142,29 @@ def draw_terrain(
     i = i.ravel()
     F = np.concatenate([np.stack([i, i + ny, i + ny + 1]), np.stack([i, i + ny + 1, i + 1])], 1)
     meshcat.SetTriangleMesh(f"{path}/ground", V, F.astype(np.int32), _GROUND_RGBA)
+
+
+def draw_footholds(meshcat: Meshcat, robot, positions, rotations, extent=GROUND_EXTENT):
+    """Draw the planned footholds (sole centres (K, 3) [m] and orientations R_WS (K, 3, 3),
+    W) as thin grey soles under `{MARKERS}_footholds`; return extent ((x_min, x_max),
+    (y_min, y_max)) [m] grown to hold them with 1 m to spare."""
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    R = np.asarray(rotations, dtype=float)
+    if R.shape != (P.shape[0], 3, 3) or not (np.all(np.isfinite(P)) and np.all(np.isfinite(R))):
+        raise ValueError(
+            f"footholds must be finite (K, 3) positions and (K, 3, 3) rotations, got {P.shape}"
+            f" and {R.shape}"
+        )
+    path = FOOTHOLDS
+    meshcat.Delete(path)
+    foot = robot.feet[0]
+    box = Box(2 * foot.half_length, 2 * foot.half_width, 0.002)
+    for k in range(P.shape[0]):
+        meshcat.SetObject(f"{path}/{k}", box, Rgba(0.15, 0.15, 0.15, 0.25))
+        X = RigidTransform(RotationMatrix(R[k]), P[k] + 0.001 * R[k][:, 2])
+        meshcat.SetTransform(f"{path}/{k}", X)
+    (x0, x1), (y0, y1) = np.asarray(extent, dtype=float).reshape(2, 2)
+    if P.shape[0]:
+        x0, x1 = min(x0, P[:, 0].min() - 1.0), max(x1, P[:, 0].max() + 1.0)
+        y0, y1 = min(y0, P[:, 1].min() - 1.0), max(y1, P[:, 1].max() + 1.0)
+    return ((x0, x1), (y0, y1))

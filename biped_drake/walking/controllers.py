@@ -26,7 +26,6 @@ arithmetic in numba kernels; the swing leg's IK evaluates the leg's chain only.
 from __future__ import annotations
 
 import logging
-import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -49,10 +48,10 @@ from biped_drake.control.plan import (
 )
 from biped_drake.control.posture import PostureGains, posture_feedback
 from biped_drake.control.reference import WalkingReference
-from biped_drake.control.steering import yaw_matrix
 from biped_drake.control.swing import (
     clearance_phase,
     clearance_swing,
+    cosine_blend,
     swing_extension,
     swing_reference,
 )
@@ -62,7 +61,7 @@ from biped_drake.model import dynamics
 from biped_drake.model.dynamics import GRAVITY
 from biped_drake.model.legs import Leg, solve_leg_ik_velocity
 from biped_drake.model.robot import RobotModel
-from biped_drake.rotation import rodrigues
+from biped_drake.rotation import rodrigues, yaw_matrix
 
 _log = logging.getLogger(__name__)
 
@@ -361,7 +360,7 @@ class LegController(_UpperLayer):
             R_ref = rodrigues(s * rot) @ R0
             V_ref[:3] = ds * rot / self.schedule.swing_duration
         elif yaw0 != 0.0 or yaw1 != 0.0:  # a steered gait: the sole turns as Eq 43 moves it
-            s, ds = 0.5 * (1.0 - math.cos(math.pi * m)), 0.5 * math.pi * math.sin(math.pi * m)
+            s, ds = cosine_blend(m)
             R_ref = yaw_matrix(yaw0 + s * (yaw1 - yaw0))
             V_ref[2] = ds * (yaw1 - yaw0) / self.schedule.swing_duration
         theta, thetadot, _, err = solve_leg_ik_velocity(

@@ -53,6 +53,7 @@ from biped_drake.gait import LEFT, GaitSchedule, TickPhases
 from biped_drake.model import dynamics
 from biped_drake.model.legs import Leg
 from biped_drake.model.robot import RobotModel
+from biped_drake.rotation import turn_xy
 from biped_drake.walking.controllers import RobotState
 
 __all__ = ["PUSHED_STEP", "FootstepPlanner", "StepAdjustment", "Touchdown"]
@@ -246,11 +247,11 @@ class FootstepPlanner(LeafSystem):
             # the ending step's pivot offset (the ankle strategy) is not a disturbance
             pred += np.outer(old[PLAN_COP], self.planner.A[:, 2])
             x3_now = np.stack([p_c[:2], v_c[:2], p_st[:2]], axis=-1)
-            residual = _turn(x3_now - pred, -psi) if psi is not None else x3_now - pred
+            residual = turn_xy(x3_now - pred, -psi) if psi is not None else x3_now - pred
             w_hat[0] += self.disturbance_gain * (residual[0] - w_hat[0])
         offset = self.planner.compensation(w_hat)
         if psi is not None:
-            offset = _turn(offset[:, None], psi)[:, 0]
+            offset = turn_xy(offset, psi)
         if self.adjustment is None:
             land = self.planner.next_landing(step, p_c[:2], v_c[:2], p_st[:2], offset)
         else:  # Eq 39 in the command shifted by the adjustments so far
@@ -303,15 +304,14 @@ class FootstepPlanner(LeafSystem):
         """Return (landing (2,), pivot offset (2,)) [m], W, of the placement QPs solved in the
         heading frame of step `step` (a steered gait: W turned by psi about z); the planes
         without a QP keep Eq 39's landing. w_hat is of that frame already."""
-        turn = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
-        pc, vc, pg, sh, u = (turn.T @ a[:2] for a in (p_c, v_c, p_st, shift, land))
+        pc, vc, pg, sh, u = (turn_xy(a[:2], -psi) for a in (p_c, v_c, p_st, shift, land))
         cop = np.zeros(2)
         placement, sagittal = self.adjustment.placement, self.adjustment.sagittal
         if placement is not None:
             u[1], cop[1] = placement.solve(step, pc[1], vc[1], pg[1], sh[1], heading=psi)
         if sagittal is not None:
             u[0], cop[0] = sagittal.solve(step, pc[0], vc[0], pg[0], sh[0], w_hat[0], psi)
-        return turn @ u, turn @ cop
+        return turn_xy(u, psi), turn_xy(cop, psi)
 
     def _gait_heading(self, step: int) -> float | None:
         """Return the commanded heading psi_k [rad] of a steered gait (None: the paper's)."""
@@ -367,12 +367,6 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_adjustments += moved
-
-
-def _turn(a: np.ndarray, psi: float) -> np.ndarray:
-    """Return R(psi) a: the columns (2, n) of a turned by psi [rad] about world z."""
-    c, s = np.cos(psi), np.sin(psi)
-    return np.stack([c * a[0] - s * a[1], s * a[0] + c * a[1]])
 
 
 PUSHED_STEP = 0.01  # [m] a step adjusted by more than this answered a push (FootstepPlanner)
