@@ -243,9 +243,26 @@ class PostureConfig:
     # [-] the QP's friction coefficient is this fraction of the contact's (a margin: the
     # wrench it asks for stays inside the cone the plant enforces)
     friction_margin: float = 0.9
+    # On a non-flat terrain the controller is told (WalkConfig.known_terrain), instead of
+    # zmp_margin and of one ZMP box in every phase: [m] the margin, and the half-sizes
+    # [d_x, d_y] of each sole's box while both feet support (null: the single-support box).
+    # They keep the centres of pressure off the soles' edges on slopes and stairs, where the
+    # QP's request reaches its box (docs/decisions.md, "Centre of pressure in the load
+    # transfer"); on flat ground the paper's box is kept.
+    terrain_zmp_margin: float = 0.02
+    terrain_double_support_box: typing.Optional[list[float]] = field(  # noqa: UP045
+        default_factory=lambda: [0.05, 0.025]
+    )
 
     def __post_init__(self):
-        for name in ("kp_com", "kd_com", "kp_att", "kd_att", "weights"):
+        for name in (
+            "kp_com",
+            "kd_com",
+            "kp_att",
+            "kd_att",
+            "weights",
+            "terrain_double_support_box",
+        ):
             setattr(self, name, _as_float_list(getattr(self, name)))
         self.validate()
 
@@ -259,6 +276,28 @@ class PostureConfig:
         _in_range(p + "zmp_margin", self.zmp_margin, 0.0, 0.05, hi_open=True, unit="m")
         _in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
         _in_range(p + "friction_margin", self.friction_margin, 0.0, 1.0, lo_open=True)
+        _in_range(
+            p + "terrain_zmp_margin", self.terrain_zmp_margin, 0.0, 0.05, hi_open=True, unit="m"
+        )
+        if self.terrain_double_support_box is not None:
+            _vector(p + "terrain_double_support_box", self.terrain_double_support_box, 2, lo=0.0,
+                    lo_open=True, unit="m")  # fmt: skip
+
+    def contact_box(self, half_length: float, half_width: float, terrain_known: bool):
+        """Return the QP's ZMP box of a sole of the given half-sizes [m]: (d_x, d_y) in single
+        support and (d_x, d_y) or None in double support (ConfigError if they do not fit)."""
+        margin = self.terrain_zmp_margin if terrain_known else self.zmp_margin
+        name = "posture.terrain_zmp_margin" if terrain_known else "posture.zmp_margin"
+        box = (half_length - margin, half_width - margin)
+        if min(box) <= 0.0:
+            raise ConfigError(name, f"{margin} m leaves no ZMP box in the {2 * half_width} m sole")
+        double = self.terrain_double_support_box if terrain_known else None
+        if double is not None and not (0.0 < double[0] <= box[0] and 0.0 < double[1] <= box[1]):
+            raise ConfigError(
+                "posture.terrain_double_support_box",
+                f"must fit the single-support box {box[0]:g} x {box[1]:g} m, got {double}",
+            )
+        return box, None if double is None else tuple(double)
 
 
 @dataclass

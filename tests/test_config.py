@@ -149,6 +149,9 @@ INVALID = [  # (dotted field set, bad value, field named in the error)
     ("posture.zmp_margin", -0.001, "posture.zmp_margin"),
     ("posture.zmp_margin", 0.05, "posture.zmp_margin"),  # = half the 0.1 m sole width
     ("posture.yaw_friction", -0.01, "posture.yaw_friction"),
+    ("posture.terrain_zmp_margin", 0.05, "posture.terrain_zmp_margin"),
+    ("posture.terrain_double_support_box", [0.05], "posture.terrain_double_support_box"),
+    ("posture.terrain_double_support_box", [0.05, 0.0], "posture.terrain_double_support_box[1]"),
     ("contact.friction", 0.0, "contact.friction"),
     ("contact.restitution", 1.5, "contact.restitution"),
     ("posture.friction_margin", 0.0, "posture.friction_margin"),
@@ -284,3 +287,21 @@ def test_replace_revalidates():
     """dataclasses.replace runs __post_init__, so a bad replacement raises."""
     with pytest.raises(ConfigError, match="^duration"):
         dataclasses.replace(WalkConfig(), duration=0.0)
+
+
+def test_the_contact_box_is_the_papers_on_flat_ground_and_tighter_on_known_terrain():
+    """PostureConfig.contact_box: zmp_margin and one box on flat ground (the paper's walk);
+    terrain_zmp_margin and the double-support box on known terrain; a box that does not fit
+    the sole is a ConfigError naming its field."""
+    p = WalkConfig().posture
+    assert p.contact_box(0.1, 0.05, False) == (pytest.approx((0.09, 0.04)), None)
+    box, double = p.contact_box(0.1, 0.05, True)
+    assert box == pytest.approx((0.08, 0.03)) and double == (0.05, 0.025)
+    p.terrain_double_support_box = None
+    assert p.contact_box(0.1, 0.05, True)[1] is None
+    p.terrain_double_support_box = [0.09, 0.02]  # longer than the 0.08 m single-support box
+    with pytest.raises(ConfigError, match="posture.terrain_double_support_box"):
+        p.contact_box(0.1, 0.05, True)
+    p.terrain_zmp_margin = 0.049
+    with pytest.raises(ConfigError, match="posture.terrain_zmp_margin"):
+        p.contact_box(0.1, 0.04, True)  # a 0.08 m wide sole: no box left

@@ -767,3 +767,45 @@ def test_qp_program_is_updated_when_solved():
         assert cost == pytest.approx(J, rel=1e-9, abs=1e-9)  # round-off of J ~ 1e3 (N^2)
         limits = qp.program.linear_constraints()[0].evaluator()
         assert np.max(limits.Eval(df) - limits.upper_bound()) <= TOL_FEAS
+
+
+@pytest.mark.parametrize("active_set", [True, False], ids=["active_set", "clarabel"])
+def test_double_support_box_is_the_smaller_qp_in_double_support_only(active_set):
+    """double_support_box (d_x', d_y'): in double support the QP is exactly the QP of a sole
+    with that box (Eqs 20-21 with d_x', d_y'), in single support the one with (d_x, d_y);
+    seeded walking-like demands, half of them infeasible (the boxes bind)."""
+    box = (0.05, 0.025)
+    kw = dict(mu=MU, mu_yaw=MU_YAW, eps=EPS, active_set=active_set)
+    both = FootWrenchQP(d_x=DX, d_y=DY, double_support_box=box, **kw)
+    small = FootWrenchQP(d_x=box[0], d_y=box[1], **kw)
+    full = FootWrenchQP(d_x=DX, d_y=DY, **kw)
+    assert both.double_support_box == box and full.double_support_box == (DX, DY)
+    rng = np.random.default_rng(50)
+    binds = 0
+    for support in [(True, True), (True, False), (False, True)] * 30:
+        u, r_R, r_L, R_WR, R_WL, _ = random_problem(rng, support)
+        f = both.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        same = small if all(support) else full
+        f_same = same.solve(u, r_R, r_L, *support, R_WR, R_WL)
+        if both.last_info.used_fallback or same.last_info.used_fallback:
+            continue  # Clarabel's rare InsufficientProgress (test above): no answer to compare
+        # the same problem data through the same path: equal to round-off (1e-9 N)
+        np.testing.assert_allclose(f, f_same, atol=1e-9)
+        if all(support):  # each sole's ZMP inside the small box, in the sole's frame
+            for k, R in ((0, R_WR), (1, R_WL)):
+                f_F, n_F = R.T @ f[6 * k : 6 * k + 3], R.T @ f[6 * k + 3 : 6 * k + 6]
+                assert abs(n_F[0]) <= box[1] * f_F[2] + 1e-9
+                assert abs(n_F[1]) <= box[0] * f_F[2] + 1e-9
+                binds += abs(n_F[1]) > box[0] * f_F[2] - 1e-6
+    assert binds > 5  # the small box was active: the check above was not vacuous
+
+
+@pytest.mark.parametrize("box", [(0.2, 0.02), (0.05, 0.06), (0.0, 0.02), (0.05,), "ab", None])
+def test_double_support_box_must_fit_the_sole(box):
+    """A box larger than the single-support one, non-positive, or not two numbers: ValueError
+    naming double_support_box (None is the default: the single-support box)."""
+    if box is None:
+        assert FootWrenchQP(mu=MU, mu_yaw=MU_YAW).double_support_box == (DX, DY)
+        return
+    with pytest.raises(ValueError, match="double_support_box"):
+        FootWrenchQP(mu=MU, mu_yaw=MU_YAW, double_support_box=box)

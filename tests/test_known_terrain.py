@@ -174,10 +174,15 @@ def _walk(plant: str, terrain: str, velocity: float) -> dict:
 def test_known_slopes_and_stairs(plant, terrain, velocity):
     """10 s walks from flat ground up and down 12-deg slopes (0.25 m/s) and five 10 cm
     stairs of 0.30 m treads (0.3 m/s: two steps per tread): no fall, the speed within 10 %
-    of the command, the body within 15 deg of upright."""
+    of the command, the body within 15 deg of upright; on the slopes and up the stairs the
+    loaded sole's centre of pressure stays >= 5 mm inside it (measured +5.9 to +20 mm with
+    the terrain's ZMP boxes, -0.4 to 0 mm without). Down the stairs it touches the toe for
+    one sample at the landings (docs/decisions.md), so it is not asserted there."""
     m = _walk(plant, terrain, velocity)
     assert m["mean_speed"] == pytest.approx(velocity, rel=0.1)
     assert m["max_tilt_deg"] < 15.0
+    if terrain != "stairs:-0.1,0.3":
+        assert m["cop_margin_min"] >= 0.005
 
 
 def test_the_path_figure_shades_the_known_ground(tmp_path):

@@ -64,6 +64,20 @@ def _flag(name: str, value) -> bool:
     raise TypeError(f"{name} must be a bool, got {value!r}")
 
 
+def _box(value, d_x: float, d_y: float) -> tuple[float, float]:
+    """Return a double-support ZMP box (d_x', d_y') [m], each in (0, the single-support one]."""
+    try:
+        bx, by = (float(b) for b in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"double_support_box must be two numbers [m], got {value!r}") from None
+    if not (0.0 < bx <= d_x and 0.0 < by <= d_y):
+        raise ValueError(
+            f"double_support_box must be in (0, d_x] x (0, d_y] = (0, {d_x}] x (0, {d_y}] m, "
+            f"got ({bx}, {by})"
+        )
+    return bx, by
+
+
 def _status(result) -> str:
     """Return the solver's own status string (e.g. Clarabel's "Solved"), else the Drake one."""
     try:
@@ -344,6 +358,12 @@ class FootWrenchQP:
       is updated and solved by Clarabel (created once; gap/feasibility tolerances 1e-11).
       ``solver_stats()`` counts the paths; ``active_set = False`` (constructor or attribute)
       solves every problem with Clarabel.
+    - ``double_support_box``: a smaller ZMP box for each sole while both feet support
+      (default: the same box). The paper's ZMP jumps to the new stance foot at the step
+      switch, and the QP then asks both soles for their box's corner during the short double
+      support; a foot just landed, not yet flat on the ground, then rocks on that corner.
+      The known-terrain controller keeps both centres of pressure nearer the soles' centres
+      during the load transfer (docs/decisions.md, "Centre of pressure in the load transfer").
     - Fallback: when Clarabel does not report success, the answer is a closed-form feasible
       distribution (``fallback_distribution``), ``num_failures`` is incremented,
       ``last_info.used_fallback`` is set and a warning logged.
@@ -363,10 +383,13 @@ class FootWrenchQP:
         f_z_max: float = math.inf,
         sub_index_in_single_support: bool = False,
         active_set: bool = True,
+        double_support_box=None,
     ):
         """Build the program once; mu, mu' (mu_yaw [m]) friction, d_x, d_y [m], C1 weights,
         eps >= 0 (Eq 24), f_z_max [N] normal-force bound of a supporting foot (Eqs 33-34);
-        active_set: try the certified exact active-set layer before the solver.
+        active_set: try the certified exact active-set layer before the solver;
+        double_support_box: (d_x, d_y) [m] of each sole's ZMP box while both feet support
+        (each at most the single-support one), or None: the same box in every phase (Eqs 20-21).
         """
         mu = _scalar("mu", mu, low=0.0, strict=False)
         mu_yaw = _scalar("mu_yaw", mu_yaw, low=0.0, strict=False)
@@ -386,6 +409,11 @@ class FootWrenchQP:
 
         self._A_foot = _paper_foot_matrix(mu, mu_yaw, d_x, d_y)  # Eq 29
         self._A_foot.setflags(write=False)
+        self._double_box = (
+            (d_x, d_y) if double_support_box is None else _box(double_support_box, d_x, d_y)
+        )
+        self._A_double = _paper_foot_matrix(mu, mu_yaw, *self._double_box)  # both feet support
+        self._A_double.setflags(write=False)
         self._C1 = np.diag(w)  # Eq 26
         eye6 = np.eye(6)
         self._C2 = {  # Eq 27 and its single-support replacements, keyed by (support_R, L)
@@ -439,6 +467,9 @@ class FootWrenchQP:
     mu_yaw = property(lambda self: self._mu_yaw, doc="Yaw friction mu' (Eq 19) [m].")
     d_x = property(lambda self: self._d_x, doc="Half sole length (Eq 21) [m].")
     d_y = property(lambda self: self._d_y, doc="Half sole width (Eq 20) [m].")
+    double_support_box = property(
+        lambda self: self._double_box, doc="(d_x, d_y) of the ZMP box in double support [m]."
+    )
     weights = property(lambda self: self._weights, doc="C1 diagonal w1..w6 (Eq 26).")
     eps = property(lambda self: self._eps, doc="Weight of J_sub (Eq 24) [-].")
     f_z_max = property(lambda self: self._f_z_max, doc="Normal-force bound z (Eq 33) [N].")
@@ -478,8 +509,9 @@ class FootWrenchQP:
             check = False
         key = (args[3], args[4])
         f_A, wrench = np.empty(12), np.empty(6)
+        A_foot = self._A_double if key == (True, True) else self._A_foot  # Eqs 20-21's box
         kernel_args = (
-            self._A_foot, self._weights, self._eps, self._f_z_max, self._C2[key], check,
+            A_foot, self._weights, self._eps, self._f_z_max, self._C2[key], check,
             self.active_set, self._guess[key], self._K, self._A, self._b, self._f0, self._Q,
             self._c0, f_A, self._lam, wrench, self._diag,
         )  # fmt: skip

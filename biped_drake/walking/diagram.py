@@ -190,13 +190,15 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
     )
     planner.set_name("footstep_planner")
     foot = robot.feet[0]
+    box, double_box = p.contact_box(foot.half_length, foot.half_width, setup.terrain is not None)
     qp = FootWrenchQP(
         mu=config.contact.friction * p.friction_margin,
         mu_yaw=p.yaw_friction,
-        d_x=foot.half_length - p.zmp_margin,
-        d_y=foot.half_width - p.zmp_margin,
+        d_x=box[0],
+        d_y=box[1],
         weights=p.weights,
         eps=p.eps,
+        double_support_box=double_box,
     )
     gains = PostureGains(p.kp_com, p.kd_com, p.kp_att, p.kd_att)
     posture = builder.AddSystem(
