@@ -24,7 +24,7 @@ from biped_drake.control.footholds import (
     surface_frame,
 )
 from biped_drake.control.steering import Command, SteeredGait, step_commands
-from biped_drake.control.swing import CLEARANCE_PHASES, clearance_swing
+from biped_drake.control.swing import CLEARANCE_PHASES, LANDING_PRESS, clearance_swing
 from biped_drake.model.terrain import Flat, Ramp, Steps, terrain_from_spec
 from biped_drake.walking.run import run_walk
 
@@ -88,13 +88,17 @@ def test_clearance_is_the_highest_tread_under_the_swing():
 
 
 def test_the_clearance_swing_rises_first_and_lands_at_rest():
-    """The swing starts and ends at its points at rest, is at `top` between the rise and
-    the descent, moves across only in its middle phases, and its velocity is the time
-    derivative of its position (central differences, 1e-6 m/s: O(h^2) at h = 1e-5 s)."""
+    """The swing starts at its point and ends LANDING_PRESS below the landing point, both at
+    rest, is at `top` between the rise and the descent, moves across only in its middle
+    phases, and its velocity is the time derivative of its position (central differences,
+    1e-6 m/s: O(h^2) at h = 1e-5 s)."""
     p0, p1, top, T = np.array([0.68, -0.06, 0.0]), np.array([0.95, -0.06, 0.1]), 0.14, 0.45
     up, x0, x1, down = CLEARANCE_PHASES
-    for m, p_want in ((0.0, p0), (1.0, p1)):
-        p, v = clearance_swing(p0, p1, top, m, T)
+    assert 0.0 < LANDING_PRESS <= 0.005  # a few mm: pressed onto the ground, not into it
+    pressed = p1 - [0.0, 0.0, LANDING_PRESS]
+    for m, p_want, press in ((0.0, p0, None), (1.0, pressed, None), (1.0, p1, 0.0)):
+        kw = {} if press is None else {"press": press}
+        p, v = clearance_swing(p0, p1, top, m, T, **kw)
         np.testing.assert_allclose(p, p_want, atol=1e-15)
         np.testing.assert_allclose(v, 0.0, atol=1e-15)
     for m in np.linspace(up, down, 5):

@@ -26,6 +26,7 @@ from biped_drake._jit import kernel
 
 __all__ = [
     "CLEARANCE_PHASES",
+    "LANDING_PRESS",
     "clearance_phase",
     "clearance_swing",
     "cosine_blend",
@@ -144,6 +145,12 @@ def swing_extension(late: float, speed: float) -> tuple[float, float]:
 # Phases of the clearance swing (known terrain): the rise ends, the horizontal move starts
 # and ends, the descent starts (fractions of the swing).
 CLEARANCE_PHASES = (0.35, 0.1, 0.9, 0.65)
+# [m] The clearance swing's descent ends this far below the landing point, so that the sole
+# is on the ground at the nominal touchdown, pressed there by the joint servo. Without it a
+# sole that scuffed the tread early (a 14 cm drop down a stair) hovered 2-3 mm above it when
+# its force control began, turned in the air under the ankle torque and landed on a corner
+# (docs/decisions.md, "Centre of pressure in the load transfer").
+LANDING_PRESS = 0.004
 
 
 def _quintic_step(r: float) -> tuple[float, float]:
@@ -160,15 +167,18 @@ def clearance_phase(m: float) -> tuple[float, float]:
     return s, ds / (x1 - x0)
 
 
-def clearance_swing(p_start, p_end, top: float, m: float, duration: float, p_end_rate=None):
+def clearance_swing(
+    p_start, p_end, top: float, m: float, duration: float, p_end_rate=None, press=LANDING_PRESS
+):
     """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m of a
     swing over known ground (extension of Eqs 43-44): the foot rises to the height top [m]
     (the highest ground under its path plus the swing height), moves across while up, and
-    descends onto p_end; each part a quintic step (zero speed and acceleration at its ends)
-    over CLEARANCE_PHASES. p_end_rate (2,) [m/s]: the landing point's velocity (a step
-    adjustment), as in `swing_reference`."""
+    descends to press [m] below p_end; each part a quintic step (zero speed and acceleration
+    at its ends) over CLEARANCE_PHASES. p_end_rate (2,) [m/s]: the landing point's velocity
+    (a step adjustment), as in `swing_reference`."""
     up, x0, x1, down = CLEARANCE_PHASES
-    p0, p1 = np.asarray(p_start, float), np.asarray(p_end, float)
+    p0, p1 = np.asarray(p_start, float), np.array(p_end, dtype=float)
+    p1[2] -= press
     s, ds = _quintic_step((m - x0) / (x1 - x0))
     p = p0 + s * (p1 - p0)
     v = ds / (x1 - x0) * (p1 - p0)
