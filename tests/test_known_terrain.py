@@ -24,7 +24,12 @@ from biped_drake.control.footholds import (
     surface_frame,
 )
 from biped_drake.control.steering import Command, SteeredGait, step_commands
-from biped_drake.control.swing import CLEARANCE_PHASES, LANDING_PRESS, clearance_swing
+from biped_drake.control.swing import (
+    CLEARANCE_PHASES,
+    LANDING_PRESS,
+    PRESS_DROP,
+    clearance_swing,
+)
 from biped_drake.model.terrain import Flat, Ramp, Steps, terrain_from_spec
 from biped_drake.walking.run import run_walk
 
@@ -88,19 +93,20 @@ def test_clearance_is_the_highest_tread_under_the_swing():
 
 
 def test_the_clearance_swing_rises_first_and_lands_at_rest():
-    """The swing starts at its point and ends LANDING_PRESS below the landing point, both at
-    rest, is at `top` between the rise and the descent, moves across only in its middle
-    phases, and its velocity is the time derivative of its position (central differences,
-    1e-6 m/s: O(h^2) at h = 1e-5 s)."""
+    """The swing starts and ends at its points at rest (after a drop of more than
+    PRESS_DROP, LANDING_PRESS below the landing point), is at `top` between the rise and the
+    descent, moves across only in its middle phases, and its velocity is the time derivative
+    of its position (central differences, 1e-6 m/s: O(h^2) at h = 1e-5 s)."""
     p0, p1, top, T = np.array([0.68, -0.06, 0.0]), np.array([0.95, -0.06, 0.1]), 0.14, 0.45
     up, x0, x1, down = CLEARANCE_PHASES
     assert 0.0 < LANDING_PRESS <= 0.005  # a few mm: pressed onto the ground, not into it
-    pressed = p1 - [0.0, 0.0, LANDING_PRESS]
-    for m, p_want, press in ((0.0, p0, None), (1.0, pressed, None), (1.0, p1, 0.0)):
-        kw = {} if press is None else {"press": press}
-        p, v = clearance_swing(p0, p1, top, m, T, **kw)
-        np.testing.assert_allclose(p, p_want, atol=1e-15)
-        np.testing.assert_allclose(v, 0.0, atol=1e-15)
+    drop = p1 - [0.0, 0.0, 0.1 + PRESS_DROP + 0.01]  # a stair down
+    for p_start, p_end, p_want in ((p0, p1, p1), (p1, drop, drop - [0.0, 0.0, LANDING_PRESS])):
+        for m, want in ((0.0, p_start), (1.0, p_want)):
+            p, v = clearance_swing(p_start, p_end, top, m, T)
+            np.testing.assert_allclose(p, want, atol=1e-15)
+            np.testing.assert_allclose(v, 0.0, atol=1e-15)
+    np.testing.assert_allclose(clearance_swing(p1, drop, top, 1.0, T, press=0.0)[0], drop)
     for m in np.linspace(up, down, 5):
         assert clearance_swing(p0, p1, top, m, T)[0][2] == pytest.approx(top)
     for m in (0.5 * x0, 0.5 * (1 + x1)):
