@@ -23,7 +23,13 @@ from biped_drake.control.footholds import (
     sole_stand,
     surface_frame,
 )
-from biped_drake.control.steering import Command, SteeredGait, step_commands
+from biped_drake.control.steering import (
+    MIN_ADVANCE,
+    SNAP_SHIFT,
+    Command,
+    SteeredGait,
+    step_commands,
+)
 from biped_drake.control.swing import (
     CLEARANCE_PHASES,
     LANDING_PRESS,
@@ -132,13 +138,14 @@ def test_the_pivot_moves_the_next_divergent_component_by_one_minus_e_omega_t():
     assert d == pytest.approx(1.0 - math.exp(omega * T), rel=1e-9)
 
 
-def test_planned_footholds_on_stairs_all_stand_and_advance():
+@pytest.mark.parametrize("velocity", [0.25, 0.3])
+def test_planned_footholds_on_stairs_all_stand_and_advance(velocity):
     """On 10 cm stairs every commanded foothold's sole stands on one tread, the footholds
     never go back, and the commanded orbit still obeys Eq 37 (1e-13 m)."""
     omega, T = dipm.lipm_omega(0.464), 0.5
     for spec in ("stairs:0.1,0.3", "stairs:-0.1,0.3", "slope:12", "slope:-12"):
         terrain = terrain_from_spec(spec)
-        cmd = step_commands([Command(0.0, 0.3)], 1.0, T, 30)
+        cmd = step_commands([Command(0.0, velocity)], 1.0, T, 30)
         gait = SteeredGait(omega, T, 1.0, 0.12, "right", 3, cmd, terrain=terrain, sole=SOLE)
         xs = []
         for k in range(0, 30):
@@ -179,20 +186,18 @@ def _walk(plant: str, terrain: str, velocity: float) -> dict:
 @pytest.mark.slow
 @pytest.mark.parametrize("plant", ["impulse", "drake"])
 @pytest.mark.parametrize("terrain, velocity", [
-    ("slope:12", 0.25), ("slope:-12", 0.25), ("stairs:0.1,0.3", 0.3), ("stairs:-0.1,0.3", 0.3),
+    ("slope:12", 0.25), ("slope:-12", 0.25), ("stairs:0.1,0.3", 0.25), ("stairs:-0.1,0.3", 0.25),
 ])  # fmt: skip
 def test_known_slopes_and_stairs(plant, terrain, velocity):
-    """10 s walks from flat ground up and down 12-deg slopes (0.25 m/s) and five 10 cm
-    stairs of 0.30 m treads (0.3 m/s: two steps per tread): no fall, the speed within 10 %
-    of the command, the body within 15 deg of upright; on the slopes and up the stairs the
-    loaded sole's centre of pressure stays >= 5 mm inside it (measured +5.9 to +20 mm with
-    the terrain's ZMP boxes, -0.4 to 0 mm without). Down the stairs it touches the toe for
-    one sample at the landings (docs/decisions.md), so it is not asserted there."""
+    """10 s walks at the default 0.25 m/s from flat ground up and down 12-deg slopes and five
+    10 cm stairs of 0.30 m treads: no fall, the speed within 10 % of the command, the body
+    within 15 deg of upright, and the loaded sole's centre of pressure >= 5 mm inside it
+    (measured +19.3 to +20.0 mm with the terrain's ZMP boxes and landing press, -0.4 to 0 mm without;
+    docs/decisions.md, "Centre of pressure in the load transfer")."""
     m = _walk(plant, terrain, velocity)
     assert m["mean_speed"] == pytest.approx(velocity, rel=0.1)
     assert m["max_tilt_deg"] < 15.0
-    if terrain != "stairs:-0.1,0.3":
-        assert m["cop_margin_min"] >= 0.005
+    assert m["cop_margin_min"] >= 0.005
 
 
 def test_the_path_figure_shades_the_known_ground(tmp_path):
@@ -215,14 +220,15 @@ def test_the_path_figure_shades_the_known_ground(tmp_path):
 
 def test_the_plan_goes_on_where_no_sole_stands():
     """Over tiles smaller than the sole nothing stands: the plan keeps the nominal footholds
-    there (each foot at least half its stride on) instead of stopping at the tiles' edge."""
+    there (each foot at least MIN_ADVANCE of its stride on) instead of stopping at the tiles'
+    edge."""
     omega, T = dipm.lipm_omega(0.464), 0.5
     terrain = terrain_from_spec("tiles:0.01,0.2,1")
     cmd = step_commands([Command(0.0, 0.25)], 1.0, T, 30)
     gait = SteeredGait(omega, T, 1.0, 0.12, "right", 3, cmd, terrain=terrain, sole=SOLE)
     xs = np.array([gait.stand(k)[0][0] for k in range(0, 24)])
     assert xs[-1] > 2.5  # 0.125 m a step from x ~ 0 (the tiles start at 0.8 m)
-    assert np.all(xs[2:] - xs[:-2] >= 0.125 - 1e-9)
+    assert np.all(xs[2:] - xs[:-2] >= MIN_ADVANCE * 0.25 - 1e-9)
 
 
 def test_snapshots_draw_the_known_grounds_profile(tmp_path):
@@ -276,3 +282,23 @@ def test_known_stairs_with_touchdown_by_contact():
     assert result.outcome == "completed", result.summary()
     assert result.metrics["mean_speed"] == pytest.approx(0.3, rel=0.1)
     assert result.metrics["steps"] == 17
+
+
+@pytest.mark.parametrize("velocity", [0.2, 0.25, 0.3])
+def test_the_plan_keeps_the_commanded_pace_over_the_treads(velocity):
+    """Over five 0.30 m treads (whose 6 cm windows allow a foot 0 or 0.30 m of advance) the
+    planned footholds keep the commanded pace: 20 steps from flat ground before the stairs
+    to flat ground on top cover the nominal 20 v T to within SNAP_SHIFT (uncapped, the plan
+    gained ~0.3 m); each foot advances >= MIN_ADVANCE of its stride and no planned step is
+    longer than the nominal stride (2 v T) plus a window."""
+    T = 0.5
+    terrain = terrain_from_spec("stairs:0.1,0.3")
+    cmd = step_commands([Command(0.0, velocity)], 1.0, T, 40)
+    gait = SteeredGait(dipm.lipm_omega(0.464), T, 1.0, 0.12, "right", 3, cmd, terrain=terrain,
+                       sole=SOLE)  # fmt: skip
+    x = np.array([gait.stand(k)[0][0] for k in range(40)])
+    k0 = 3  # on flat ground, nominal (the first riser is at 0.8 m); k0 + 20 on the top
+    assert x[k0] < 0.5 and x[k0 + 20] > 0.8 + 5 * 0.3
+    assert abs((x[k0 + 20] - x[k0]) - 20 * velocity * T) <= SNAP_SHIFT + 1e-9
+    assert np.all(x[2:] - x[:-2] >= MIN_ADVANCE * 2 * velocity * T - 1e-9)
+    assert np.all(np.diff(x) <= 2 * velocity * T + 0.06 + 1e-9)

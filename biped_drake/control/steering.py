@@ -41,6 +41,13 @@ __all__ = ["MARGIN", "Command", "SteeredGait", "step_commands"]
 
 MARGIN = 30  # steps planned past each end of the queried range (a^30 < 1e-30 of a step)
 MIN_STRIDE = 0.01  # [m] a nominal stride below this (stepping in place) needs no progress
+# Known terrain: each foot advances at least MIN_ADVANCE of its nominal stride, and a snapped
+# foothold shifts the later ones by at most SNAP_SHIFT [m] (the plan re-based, within a cap).
+# Uncapped, the shifts added up over the treads of a staircase into a step-to gait faster
+# than commanded (0.30 m/s at 0.25 on 0.30 m treads); a half-stride advance then ruled out
+# the short steps that keep the commanded pace (docs/decisions.md, "Known terrain").
+MIN_ADVANCE = 0.2
+SNAP_SHIFT = 0.03
 
 
 @dataclass(frozen=True)
@@ -127,12 +134,15 @@ class SteeredGait:
             for i in range(len(ks)):
                 want = g[i] + shift
                 ahead = None
-                if i >= 2:  # the same foot goes at least half its nominal stride on
+                if i >= 2:  # the same foot goes at least MIN_ADVANCE of its stride on
                     stride = float(np.linalg.norm(nominal[i] - nominal[i - 2]))
-                    ahead = (g[i - 2], 0.5 * stride) if stride > MIN_STRIDE else None
+                    ahead = (g[i - 2], MIN_ADVANCE * stride) if stride > MIN_STRIDE else None
                 stand = footholds.snap_foothold(terrain, want, phi[i], *sole, ahead_of=ahead)
                 g[i], self._z[i], self._normal[i] = stand.p[:2], stand.p[2], stand.normal
                 shift += g[i] - want
+                size = float(np.linalg.norm(shift))
+                if size > SNAP_SHIFT:
+                    shift *= SNAP_SHIFT / size
         a = math.exp(-self.omega * self.T)
         xi = np.empty_like(g)  # divergent component at each step start, backward
         xi[-1] = g[-1]
