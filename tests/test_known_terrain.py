@@ -192,8 +192,8 @@ def test_known_slopes_and_stairs(plant, terrain, velocity):
     """10 s walks at the default 0.25 m/s from flat ground up and down 12-deg slopes and five
     10 cm stairs of 0.30 m treads: no fall, the speed within 10 % of the command, the body
     within 15 deg of upright, and the loaded sole's centre of pressure >= 5 mm inside it
-    (measured +19.3 to +20.0 mm with the terrain's ZMP boxes and landing press, -0.4 to 0 mm without;
-    docs/decisions.md, "Centre of pressure in the load transfer")."""
+    (measured +19.3 to +20.0 mm with the terrain's ZMP boxes and landing press, -0.4 to
+    0 mm without; docs/decisions.md, "Centre of pressure in the load transfer")."""
     m = _walk(plant, terrain, velocity)
     assert m["mean_speed"] == pytest.approx(velocity, rel=0.1)
     assert m["max_tilt_deg"] < 15.0
