@@ -99,15 +99,17 @@ def test_clearance_is_the_highest_tread_under_the_swing():
 
 
 def test_the_clearance_swing_rises_first_and_lands_at_rest():
-    """The swing starts and ends at its points at rest (after a drop of more than
-    PRESS_DROP, LANDING_PRESS below the landing point), is at `top` between the rise and the
-    descent, moves across only in its middle phases, and its velocity is the time derivative
-    of its position (central differences, 1e-6 m/s: O(h^2) at h = 1e-5 s)."""
+    """The swing starts and ends at its points at rest (after a change of height of more
+    than PRESS_DROP, LANDING_PRESS below the landing point), is at `top` between the rise and
+    the descent, moves across only in its middle phases, and its velocity is the time
+    derivative of its position (central differences, 1e-6 m/s: O(h^2) at h = 1e-5 s)."""
     p0, p1, top, T = np.array([0.68, -0.06, 0.0]), np.array([0.95, -0.06, 0.1]), 0.14, 0.45
     up, x0, x1, down = CLEARANCE_PHASES
     assert 0.0 < LANDING_PRESS <= 0.005  # a few mm: pressed onto the ground, not into it
-    drop = p1 - [0.0, 0.0, 0.1 + PRESS_DROP + 0.01]  # a stair down
-    for p_start, p_end, p_want in ((p0, p1, p1), (p1, drop, drop - [0.0, 0.0, LANDING_PRESS])):
+    drop = p1 - [0.0, 0.0, 0.1 + PRESS_DROP + 0.01]  # a stair down (p0 -> p1: 10 cm up)
+    press, low = np.array([0.0, 0.0, LANDING_PRESS]), p0 + [0.3, 0.0, PRESS_DROP - 0.01]
+    cases = ((p0, p1, p1 - press), (p1, drop, drop - press), (p0, low, low))
+    for p_start, p_end, p_want in cases:
         for m, want in ((0.0, p_start), (1.0, p_want)):
             p, v = clearance_swing(p_start, p_end, top, m, T)
             np.testing.assert_allclose(p, want, atol=1e-15)

@@ -146,13 +146,13 @@ def swing_extension(late: float, speed: float) -> tuple[float, float]:
 # Phases of the clearance swing (known terrain): the rise ends, the horizontal move starts
 # and ends, the descent starts (fractions of the swing).
 CLEARANCE_PHASES = (0.35, 0.1, 0.9, 0.65)
-# [m] After a drop of more than PRESS_DROP, the clearance swing's descent ends LANDING_PRESS
-# below the landing point, so that the sole is on the ground at the nominal touchdown,
-# pressed there by the joint servo. Without it a sole that scuffed the tread early (a 14 cm
-# descent in 0.16 s down a stair) hovered 2-3 mm above it when its force control began,
-# turned in the air under the ankle torque and landed on a corner. On every landing it
-# felled the walks into a 1 cm hole and over 1.5 cm tiles (docs/decisions.md, "Centre of
-# pressure in the load transfer").
+# [m] After a change of height of more than PRESS_DROP (a stair down or up), the clearance
+# swing's descent ends LANDING_PRESS below the landing point, so that the sole is on the
+# ground at the nominal touchdown, pressed there by the joint servo. Without it a sole that
+# scuffed the tread early (a 14 cm descent in 0.16 s down a stair) hovered 2-3 mm above it
+# when its force control began, turned in the air under the ankle torque and landed on a
+# corner. On every landing it felled the walks into a 1 cm hole and over 1.5 cm tiles
+# (docs/decisions.md, "Centre of pressure in the load transfer").
 LANDING_PRESS = 0.004
 PRESS_DROP = 0.05
 
@@ -177,13 +177,13 @@ def clearance_swing(
     """Return the swing foot's (position [m], velocity [m/s]) (3,) each in W at phase m of a
     swing over known ground (extension of Eqs 43-44): the foot rises to the height top [m]
     (the highest ground under its path plus the swing height), moves across while up, and
-    descends onto p_end, or press [m] below it when p_end is more than PRESS_DROP below
-    p_start; each part a quintic step (zero speed and acceleration at its ends) over
+    descends onto p_end, or press [m] below it when p_end is more than PRESS_DROP below or
+    above p_start; each part a quintic step (zero speed and acceleration at its ends) over
     CLEARANCE_PHASES. p_end_rate (2,) [m/s]: the landing point's velocity (a step
     adjustment), as in `swing_reference`."""
     up, x0, x1, down = CLEARANCE_PHASES
     p0, p1 = np.asarray(p_start, float), np.array(p_end, dtype=float)
-    if p0[2] - p1[2] > PRESS_DROP:
+    if abs(p0[2] - p1[2]) > PRESS_DROP:
         p1[2] -= press
     s, ds = _quintic_step((m - x0) / (x1 - x0))
     p = p0 + s * (p1 - p0)
