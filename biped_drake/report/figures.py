@@ -138,7 +138,7 @@ def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
             label=f"{label}, every 1 s",
         )  # fmt: skip
     title = "Path of the walk, top view" + (": the known ground shaded" if shaded else "")
-    _finish_top_view(ax, title, "best", 1)
+    _finish_top_view(ax, title, "best", 3)
     fig.tight_layout()
     return _save(fig, path)
 
