@@ -250,8 +250,8 @@ class FootWrenchQP:
         self._double_box = (
             (d_x, d_y) if double_support_box is None else _box(double_support_box, d_x, d_y)
         )
-        self._A_double = _paper_foot_matrix(mu, mu_yaw, *self._double_box)  # both feet support
-        self._A_double.setflags(write=False)
+        A_double = _paper_foot_matrix(mu, mu_yaw, *self._double_box)  # both feet support
+        A_double.setflags(write=False)
         self._C1 = np.diag(w)  # Eq 26
         eye6 = np.eye(6)
         self._C2 = {  # Eq 27 and its single-support replacements, keyed by (support_R, L)
@@ -262,6 +262,9 @@ class FootWrenchQP:
         }
         if paper_sub:
             self._C2[True, False] = self._C2[False, True] = self._C2[True, True]
+        # Eq 29's A' per support phase (the ZMP box of double support may be smaller)
+        self._A_phase = {key: self._A_foot for key in self._C2}
+        self._A_phase[True, True] = A_double
         # The previous active set (rows of the supporting feet's limits) per support phase.
         self._guess = {key: np.zeros(24, dtype=np.bool_) for key in self._C2}
 
@@ -347,9 +350,8 @@ class FootWrenchQP:
             check = False
         key = (args[3], args[4])
         f_A, wrench = np.empty(12), np.empty(6)
-        A_foot = self._A_double if key == (True, True) else self._A_foot  # Eqs 20-21's box
         kernel_args = (
-            A_foot, self._weights, self._eps, self._f_z_max, self._C2[key], check,
+            self._A_phase[key], self._weights, self._eps, self._f_z_max, self._C2[key], check,
             self.active_set, self._guess[key], self._K, self._A, self._b, self._f0, self._Q,
             self._c0, f_A, self._lam, wrench, self._diag,
         )  # fmt: skip

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -141,10 +142,6 @@ def plot_path(log, path, *, size=SOLE_SIZE, terrain=None) -> Path:
     _finish_top_view(ax, title, "best", 3)
     fig.tight_layout()
     return _save(fig, path)
-
-
-def _plot_path_over(L, path, terrain) -> Path:
-    return plot_path(L, path, terrain=terrain)
 
 
 def _inset_window(L) -> tuple[float, float]:
@@ -490,7 +487,7 @@ def write_figures(log, out_dir, robot=None, *, workers=None, terrain=None) -> li
         ("forces.png", plot_forces, (L, out / "forces.png")),
     ]
     if "heading_ref" in L:  # a steered walk: its path from above
-        jobs.append(("path.png", _plot_path_over, (L, out / "path.png", terrain)))
+        jobs.append(("path.png", partial(plot_path, terrain=terrain), (L, out / "path.png")))
     failed = []  # [(figure name, exception)]
     if robot is not None:
         from biped_drake.report.snapshots import draw_snapshots, snapshot_panels

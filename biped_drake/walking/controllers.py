@@ -268,7 +268,6 @@ class LegController(_UpperLayer):
         super().__init__()
         self.robot, self.legs, self.schedule = robot, legs, schedule
         # the known terrain (None: flat): swings over its heights, soles along its normals
-        self.terrain = terrain
         half = legs[LEFT].foot.half_length
         self._over = None if terrain is None else TerrainSwing(terrain, swing_height, half)
         self.arm_swing = arm_swing
