@@ -164,6 +164,15 @@ class GaitConfig:
     # [m] a contact ends the swing early only while its reference is this high above the
     # landing point (the ground higher than expected); later ones wait for the nominal tick
     early_touchdown_height: float = 0.005
+    # the swing in progress shortened (or lengthened) when its landing point is out of reach
+    # (control.step_timing; needs adaptation), its duration from lift-off kept within
+    # [min_swing, the nominal swing + max_swing_stretch]; timing_weight [m/s]: a change of
+    # the touchdown by one second weighs as much as that much landing out of reach
+    step_timing: bool = False
+    min_swing: float = 0.25  # [s]
+    # [s] (0: never lengthened; lengthening lost every cell it changed on the push map)
+    max_swing_stretch: float = 0.0
+    timing_weight: float = 0.05  # [m/s]
 
     def __post_init__(self):
         self.poles = _as_float_list(self.poles)
@@ -226,6 +235,19 @@ class GaitConfig:
         _in_range(p + "max_swing_extension", self.max_swing_extension, 0.0, 1.0, unit="s")
         _in_range(p + "extension_speed", self.extension_speed, 0.0, 2.0, unit="m/s")
         _in_range(p + "early_touchdown_height", self.early_touchdown_height, 0.0, 0.2, unit="m")
+        if not isinstance(self.step_timing, bool):
+            raise ConfigError(p + "step_timing", f"must be true or false, got {self.step_timing!r}")
+        if self.step_timing and not self.adaptation:
+            raise ConfigError(p + "step_timing", "needs gait.adaptation: true (step adjustment)")
+        lo = _in_range(p + "min_swing", self.min_swing, 0.0, 2.0, lo_open=True, unit="s")
+        _in_range(p + "max_swing_stretch", self.max_swing_stretch, 0.0, 1.0, unit="s")
+        _in_range(p + "timing_weight", self.timing_weight, 0.0, 10.0, unit="m/s")
+        if self.step_timing and lo > T - ds:
+            raise ConfigError(
+                p + "min_swing",
+                f"must not exceed the nominal swing step_period - double_support = {T - ds:g} "
+                f"s with step_timing on, got {lo:g}",
+            )
 
 
 @dataclass

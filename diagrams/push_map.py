@@ -3,7 +3,7 @@
 
     python diagrams/push_map.py [--plant impulse] [--step 4] [--resolution 0.25]
         [--max-impulse 32] [--phases ds 20 50 80] [--directions 8] [--adaptation]
-        [--arm-swing] [--touchdown contact] [--workers N | --scheduler ADDRESS]
+        [--arm-swing] [--touchdown contact] [--step-timing] [--workers N | --scheduler ADDRESS]
         [--out results/push_map]
 
 The default walk (0.25 m/s, 0.5 s/step) is pushed once at the torso (the base link) for 0.1
@@ -19,8 +19,10 @@ rounds on one cluster). Writes results.csv and sweep.json (every walk), push_map
 per cell) and push_map.png (polar maps per phase) in --out; prints the table, the worst cell
 last. --adaptation walks with the step adjustment on (`gait.adaptation`; default: the
 paper's planner), --arm-swing with the arm swing (`gait.arm_swing`), --touchdown contact
-with the swing ended by the sole's contact (`gait.touchdown`). Exit status 0, 2 bad
-arguments (or an --out folder that holds another sweep's runs), 130 interrupted.
+with the swing ended by the sole's contact (`gait.touchdown`), --step-timing with the
+swing shortened when its landing is out of reach (`gait.step_timing`, with --adaptation).
+Exit status 0, 2 bad arguments (or an --out folder that holds another sweep's runs), 130
+interrupted.
 """
 
 from __future__ import annotations
@@ -80,9 +82,11 @@ def params_of(
     adaptation: bool = False,
     arm_swing: bool = False,
     touchdown: str = "time",
+    step_timing: bool = False,
 ) -> dict:
-    """Return the walk_task params of one push of the cell (gait.arm_swing only when on,
-    gait.touchdown only when not "time": the runs' ids unchanged otherwise)."""
+    """Return the walk_task params of one push of the cell (gait.arm_swing and
+    gait.step_timing only when on, gait.touchdown only when not "time": the runs' ids
+    unchanged otherwise)."""
     f = impulse / PUSH_DURATION
     a = math.radians(cell.angle)
     fx, fy = round(f * math.cos(a), 9) + 0.0, round(f * math.sin(a), 9) + 0.0
@@ -95,6 +99,7 @@ def params_of(
         }
         | ({"gait.arm_swing": True} if arm_swing else {})
         | ({"gait.touchdown": touchdown} if touchdown != "time" else {})
+        | ({"gait.step_timing": True} if step_timing else {})
     )
 
 
@@ -126,6 +131,10 @@ def build_parser() -> ScriptParser:
         "--touchdown", choices=("time", "contact"), default="time",
         help="when a swing ends (gait.touchdown; time)",
     )  # fmt: skip
+    p.add_argument(
+        "--step-timing", action="store_true",
+        help="swings shortened when the landing is out of reach (gait.step_timing)",
+    )  # fmt: skip
     add_sweep_arguments(p, default_out="results/push_map")
     return p
 
@@ -155,7 +164,13 @@ def bisect(cells, args, session) -> list:
         for c in todo:
             J = c.next_impulse(args.max_impulse)
             runs[f"{c.phase}/{c.angle:g}/{J:g}"] = params_of(
-                c, J, args.plant, args.adaptation, args.arm_swing, args.touchdown
+                c,
+                J,
+                args.plant,
+                args.adaptation,
+                args.arm_swing,
+                args.touchdown,
+                args.step_timing,
             )
         result = run_sweep(
             runs, walk_task, args.out, workers=args.workers, scheduler=args.scheduler,
@@ -221,6 +236,8 @@ def main(argv=None) -> int:
     """Run the push map; return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.step_timing and not args.adaptation:
+        parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
     _check_phases(parser, args.phases)
     angles = [360.0 * i / args.directions for i in range(args.directions)]
     cells = [Cell(ph, a, push_time(ph, args.step)) for ph in args.phases for a in angles]
@@ -250,6 +267,7 @@ def main(argv=None) -> int:
         (", step adjustment" if args.adaptation else "")
         + (", arm swing" if args.arm_swing else "")
         + (", touchdown by contact" if args.touchdown == "contact" else "")
+        + (", step timing" if args.step_timing else "")
     )
     figure = plot(cells, args.phases, out / "push_map.png", args.max_impulse, args.plant, label)
     print(f"figure: {figure}")

@@ -3,7 +3,7 @@
 per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
-        [--adaptation] [--arm-swing] [--touchdown contact] [--known]
+        [--adaptation] [--arm-swing] [--touchdown contact] [--step-timing] [--known]
         [--workers N | --scheduler ADDRESS] [--out results/terrain_sweep]
 
 The default walk (0.25 m/s) over each terrain of the families (every feature starts at x =
@@ -16,7 +16,8 @@ of the command; its margins: that speed ratio and the minimum ZMP margin. One
 Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar per terrain,
 by family) in --out and prints the table. --adaptation: the step adjustment on
 (`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`), --touchdown contact the
-swing ended by the sole's contact (`gait.touchdown`). Exit status 0 (whatever
+swing ended by the sole's contact (`gait.touchdown`), --step-timing the swing shortened when
+its landing is out of reach (`gait.step_timing`, with --adaptation). Exit status 0 (whatever
 passed), 2 bad arguments (or an --out folder that holds another sweep's runs), 130
 interrupted.
 """
@@ -61,6 +62,10 @@ def build_parser() -> ScriptParser:
     p.add_argument(
         "--touchdown", choices=("time", "contact"), default="time",
         help="when a swing ends (gait.touchdown; time)",
+    )  # fmt: skip
+    p.add_argument(
+        "--step-timing", action="store_true",
+        help="swings shortened when the landing is out of reach (gait.step_timing)",
     )  # fmt: skip
     p.add_argument(
         "--families", nargs="+", choices=list(FAMILIES), default=list(FAMILIES),
@@ -119,6 +124,7 @@ def runs_of(args, specs: list[str]) -> list[dict]:
          "gait.adaptation": args.adaptation}
         | ({"gait.arm_swing": True} if args.arm_swing else {})
         | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})
+        | ({"gait.step_timing": True} if args.step_timing else {})
         for s in specs
     ]  # fmt: skip
 
@@ -127,6 +133,8 @@ def main(argv=None) -> int:
     """Run the terrain sweep; return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.step_timing and not args.adaptation:
+        parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
     v = WalkConfig().gait.velocity
     specs = [s for fam in args.families for s in FAMILIES[fam]]
     runs = runs_of(args, specs)

@@ -23,7 +23,8 @@ SCHEDULE = GaitSchedule.from_seconds(2.0**-10, 1.0, 0.5, 0.05)
 
 def _plan(k: int, start: int) -> np.ndarray:
     plan = np.zeros(PLAN_SIZE)
-    plan[PLAN_STEP], plan[PLAN_STANCE], plan[PLAN_START] = k, SCHEDULE.stance_of(k), start
+    plan[PLAN_STEP], plan[PLAN_STANCE] = k, SCHEDULE.stance_of(k)
+    StepClock(SCHEDULE).start(plan, start)
     return plan
 
 

@@ -146,15 +146,16 @@ class _UpperLayer(LeafSystem):
             self._update(context, discrete_state)
 
     def _on_tick_clock(self, context, discrete_state):
-        """Touchdown by contact: due on control ticks, before a support change under the
-        current plan, and on the first tick of a new plan (a step the planner started)."""
+        """The plan's clock: due on control ticks, before a support change under the
+        current plan, and (touchdown by contact) on the first tick of a new plan (a step the
+        planner started); by time the support change is known the tick before it."""
         n = int(round(context.get_time() / self._ticks.time_step))
         plan = self.plan_port.Eval(context)
         clock, step = self._clock, (plan[PLAN_STEP], plan[PLAN_START])
         if (
             n % self.control_ticks == 0
             or clock.support(plan, n + 1) != clock.support(plan, n)
-            or step != self._last_step
+            or (step != self._last_step and not clock.by_time)
         ):
             self._last_step = step
             self._update(context, discrete_state)
@@ -311,9 +312,11 @@ class LegController(_UpperLayer):
         n = self.schedule.tick(t)
         if self._clock is None:
             m, late, plan = self.schedule.phase(n + 1).swing_phase, 0.0, None
-        else:
+            T_sw = self.schedule.swing_duration
+        else:  # the phase and pace from the plan (touchdown by contact, step timing)
             plan = self.plan_port.Eval(context)
             m, late = self._clock.swing_phase(plan, n + 1), self._clock.late(plan, n + 1)
+            T_sw = self._clock.swing_duration(plan)
         ref = discrete_state.get_mutable_vector(0)
         N = self.N
         if m < 0:
@@ -332,13 +335,13 @@ class LegController(_UpperLayer):
         over = self._over.of(plan) if self._over is not None else None
         if over is None:  # Eqs 43-44
             p_ref, v_ref = swing_reference(
-                plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m,
-                self.schedule.swing_duration, plan[PLAN_LAND_RATE],
+                plan[PLAN_P_SWING0], plan[PLAN_P_LAND], self.swing_height, m, T_sw,
+                plan[PLAN_LAND_RATE],
             )  # fmt: skip
         else:  # rise over the known ground, then across and down
             p_ref, v_ref = clearance_swing(
-                plan[PLAN_P_SWING0], plan[PLAN_P_LAND], over[0], m,
-                self.schedule.swing_duration, plan[PLAN_LAND_RATE],
+                plan[PLAN_P_SWING0], plan[PLAN_P_LAND], over[0], m, T_sw,
+                plan[PLAN_LAND_RATE],
             )  # fmt: skip
         if late > 0.0:  # touchdown by contact, late: the foot goes on down
             depth, rate = swing_extension(late, self.extension_speed)
@@ -357,11 +360,11 @@ class LegController(_UpperLayer):
             _, R0, rot = over
             s, ds = clearance_phase(m)
             R_ref = rodrigues(s * rot) @ R0
-            V_ref[:3] = ds * rot / self.schedule.swing_duration
+            V_ref[:3] = ds * rot / T_sw
         elif yaw0 != 0.0 or yaw1 != 0.0:  # a steered gait: the sole turns as Eq 43 moves it
             s, ds = cosine_blend(m)
             R_ref = yaw_matrix(yaw0 + s * (yaw1 - yaw0))
-            V_ref[2] = ds * (yaw1 - yaw0) / self.schedule.swing_duration
+            V_ref[2] = ds * (yaw1 - yaw0) / T_sw
         theta, thetadot, _, err = solve_leg_ik_velocity(
             self.robot, x, v, swing, guess, R_ref, p_ref, V_ref, tol=1e-7, max_iter=8
         )

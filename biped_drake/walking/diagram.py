@@ -30,6 +30,7 @@ from biped_drake.control.posture import PostureGains
 from biped_drake.control.steering import SteeredGait
 from biped_drake.control.step_adjust import StepLimits
 from biped_drake.control.step_mpc import StepPlacement
+from biped_drake.control.step_timing import StepTiming
 from biped_drake.model.robot import RobotModel
 from biped_drake.sim.disturbances import PushSource
 from biped_drake.sim.verify import DynamicsVerifier
@@ -154,6 +155,25 @@ def _touchdown(config: WalkConfig, setup: WalkingSetup) -> Touchdown | None:
     )
 
 
+# [s] a change of the step timing leaves at least this long to the touchdown
+MIN_REMAINING = 0.02
+
+
+def _step_timing(config: WalkConfig, setup: WalkingSetup) -> StepTiming | None:
+    """Return the planner's step timing adaptation of config.gait.step_timing (None: off):
+    swings from gait.min_swing to the nominal swing plus gait.max_swing_stretch, their ends
+    searched every control period."""
+    g, s = config.gait, setup.schedule
+    if not g.step_timing:
+        return None
+    lo, rest, stretch = (
+        round(x / s.time_step) for x in (g.min_swing, MIN_REMAINING, g.max_swing_stretch)
+    )
+    swing = s.step_ticks - s.ds_ticks
+    return StepTiming(max(lo, 1), swing + stretch, max(rest, 1), config.control_ticks,
+                      g.timing_weight)  # fmt: skip
+
+
 def _planned_footholds(config: WalkConfig, setup: WalkingSetup):
     """Return (positions (K, 3) [m], orientations (K, 3, 3)) of the commanded footholds
     of a planned walk (steered, or over known terrain) whose steps start within the run
@@ -172,8 +192,9 @@ def _planned_footholds(config: WalkConfig, setup: WalkingSetup):
 def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
     """Add the footstep planner, posture controller and leg controller; return them."""
     robot, p = setup.robot, config.posture
-    touchdown = _touchdown(config, setup)
-    clock = StepClock(setup.schedule) if touchdown is not None else None
+    touchdown, timing = _touchdown(config, setup), _step_timing(config, setup)
+    by_time = touchdown is None
+    clock = StepClock(setup.schedule, by_time) if timing is not None or not by_time else None
     planner = builder.AddSystem(
         FootstepPlanner(
             robot,
@@ -186,6 +207,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             touchdown=touchdown,
             terrain=setup.terrain,
             cop_limit=config.gait.cop_offset,
+            timing=timing,
         )  # fmt: skip
     )
     planner.set_name("footstep_planner")

@@ -4,7 +4,10 @@ the placement QPs, and when each step starts (by the schedule, or by contact).
 Timing as in `walking.controllers` (an update at tick n reads x_n and writes the plan in force
 from tick n+1 on). By time, the decision runs on the tick before each step start (periodic
 events at exact tick times) and the step adjustment every control period; by contact
-(`Touchdown`), one event per tick watches the swing sole's force and starts the next step.
+(`Touchdown`), one event per tick watches the swing sole's force and starts the next step;
+with the step timing adaptation (`control.step_timing`) the step adjustment also moves the
+swing's planned touchdown, and one event per tick starts the next step then (or at the
+contact).
 
 Imports: numpy, pydrake.systems.framework, biped_drake (control, gait, model, walking).
 """
@@ -31,6 +34,7 @@ from biped_drake.control.plan import (
     PLAN_STANCE,
     PLAN_START,
     PLAN_STEP,
+    PLAN_TIMING,
     PLAN_U,
     PLAN_W_HAT,
     PLAN_X3,
@@ -48,6 +52,7 @@ from biped_drake.control.step_adjust import (
     landing_error,
 )
 from biped_drake.control.step_mpc import StepPlacement
+from biped_drake.control.step_timing import StepTiming, choose_touchdown
 from biped_drake.control.swing import clearance_swing, swing_reference
 from biped_drake.gait import LEFT, GaitSchedule, TickPhases
 from biped_drake.model import dynamics
@@ -83,8 +88,12 @@ class FootstepPlanner(LeafSystem):
         touchdown: Touchdown | None = None,
         terrain=None,
         cop_limit: float = 0.0,
+        timing: StepTiming | None = None,
     ):
         super().__init__()
+        if timing is not None and adjustment is None:
+            raise ValueError("the step timing adaptation needs the step adjustment")
+        self.timing = timing
         # the known terrain (None: flat at ground_height): landings where a sole stands, the
         # move answered by the step's pivot up to cop_limit [m] (the ankle strategy)
         self.terrain, self.cop_limit = terrain, float(cop_limit)
@@ -106,18 +115,21 @@ class FootstepPlanner(LeafSystem):
         self.DeclareStateOutputPort("plan", self._plan)
         self.num_decisions = 0
         self.num_adjustments = 0  # control periods whose landing point moved
-        self.num_early = self.num_late = 0  # steps started before / after their nominal tick
+        self.num_early = self.num_late = 0  # steps started before / after their planned tick
+        self.num_retimed = 0  # control periods that moved the swing's planned touchdown
         self._ticks = ticks = TickPhases(schedule)
+        # writes each step's start and timing, reads its phase
+        self._clock = StepClock(schedule, by_time=touchdown is None)
         h = schedule.time_step
-        if touchdown is not None:  # every tick: the swing foot's force ends the swing
+        if touchdown is not None:  # the swing foot's force ends the swing
             self.wrench_port = self.DeclareVectorInputPort("foot_wrenches", 6 * len(robot.feet))
             # [touched, held]: 1 once the swing sole has carried the touchdown force in the
             # swing's final descent (it may bounce off again before the nominal tick: the
             # touchdown has happened); the ticks it has been loaded in a row
             self._touched = self.DeclareDiscreteState(2)
             self._fz = {side: 6 * robot.feet.index(legs[side].foot) + 2 for side in legs}
-            self._clock = StepClock(schedule)
-            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_contact)
+        if touchdown is not None or timing is not None:  # every tick: a step starts when due
+            self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_clock)
             return
         if ticks.binary_exact():  # only the ticks before step starts (exact event times)
             for period, offset in ticks.step_events():
@@ -142,12 +154,13 @@ class FootstepPlanner(LeafSystem):
         ph = self.schedule.phase(n + 1)
         self._decide(context, discrete_state, n, ph.step, ph.stance)
 
-    def _on_tick_contact(self, context, discrete_state):
-        """Touchdown by contact (every tick): start step k + 1 at tick n + 1 when the swing
-        foot carries more than the touchdown force after the earliest swing phase (early
-        or on time), or else at the latest extension of the swing past its nominal end
-        (late); otherwise the step adjustment's control period."""
-        td, h = self.touchdown, self.schedule.time_step
+    def _on_tick_clock(self, context, discrete_state):
+        """Every tick (touchdown by contact, or the step timing adaptation): start step
+        k + 1 at tick n + 1 when it is due; otherwise the step adjustment's control period.
+        By time the step is due at the swing's planned end; by contact when the swing foot
+        carries more than the touchdown force after the earliest swing phase (early or on
+        time), or else at the latest extension of the swing past its planned end (late)."""
+        h = self.schedule.time_step
         n = int(round(context.get_time() / h))
         old = context.get_discrete_state(0).get_value()
         k = int(old[PLAN_STEP])
@@ -155,15 +168,30 @@ class FootstepPlanner(LeafSystem):
             if n + 1 == self.schedule.start_ticks:
                 self._decide(context, discrete_state, n, 0, self.schedule.stance_of(0))
             return
+        if self.touchdown is None:
+            if n + 1 == self._clock.end(old):
+                self._decide(context, discrete_state, n, k + 1, self.schedule.stance_of(k + 1))
+                return
+        elif self._touchdown_due(context, discrete_state, n, old):
+            self._decide(context, discrete_state, n, k + 1, self.schedule.stance_of(k + 1))
+            discrete_state.get_mutable_vector(self._touched).SetFromVector([0.0, 0.0])
+            return
+        if self.adjustment is not None and n % self.adjustment.control_ticks == 0:
+            self._adjust(context, discrete_state)
+
+    def _touchdown_due(self, context, discrete_state, n: int, old) -> bool:
+        """Return True when the swing's sole has landed by tick n (touchdown by contact) or
+        its extension is over; count it early or late against the planned end."""
+        td = self.touchdown
         local = n + 1 - int(old[PLAN_START])
-        n_T = self.schedule.step_ticks
+        end = self._clock.end(old)
         if local >= td.earliest_ticks:
             swing = other(int(old[PLAN_STANCE]))
             touched, held = context.get_discrete_state(self._touched).get_value()
             loaded = self.wrench_port.Eval(context)[self._fz[swing]] > td.force
             held = held + 1.0 if loaded else 0.0  # ticks the sole has been loaded in a row
             high = False  # the swing reference still above the final descent
-            if local < n_T:
+            if n + 1 < end:
                 z = self._swing_z(old, self._clock.swing_phase(old, n + 1))
                 high = z - old[PLAN_P_LAND][2] > td.early_height
             touched = touched or (loaded and not high)  # a touch in the final descent
@@ -171,20 +199,17 @@ class FootstepPlanner(LeafSystem):
             if high:  # early: the sole loaded for a while (not a scuff) with the foot up
                 landed = held >= td.confirm_ticks
             else:  # on time (a touch in the final descent, maybe bounced off) or late
-                landed = bool(touched) and local >= n_T
-            if landed or local >= n_T + td.max_late_ticks:
-                self.num_early += local < n_T
-                self.num_late += local > n_T
-                self._decide(context, discrete_state, n, k + 1, self.schedule.stance_of(k + 1))
-                discrete_state.get_mutable_vector(self._touched).SetFromVector([0.0, 0.0])
-                return
-        if self.adjustment is not None and n % self.adjustment.control_ticks == 0:
-            self._adjust(context, discrete_state)
+                landed = bool(touched) and n + 1 >= end
+            if landed or n + 1 >= end + td.max_late_ticks:
+                self.num_early += n + 1 < end
+                self.num_late += n + 1 > end
+                return True
+        return False
 
     def _swing_z(self, plan, m: float) -> float:
         """Return the swing reference's height [m] at phase m: the leg controller's (Eq 44,
         or the swing over the known terrain)."""
-        td, T_sw = self.touchdown, self.schedule.swing_duration
+        td, T_sw = self.touchdown, self._clock.swing_duration(plan)
         p0, p1 = plan[PLAN_P_SWING0], plan[PLAN_P_LAND]
         over = self._terrain_swing.of(plan) if self._terrain_swing is not None else None
         if over is None:
@@ -206,10 +231,11 @@ class FootstepPlanner(LeafSystem):
         a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
         p_c = p_c + h * v_c + 0.5 * h * h * a_c
         v_c = v_c + h * a_c
-        late = n + 1 - int(old[PLAN_START]) - self.schedule.step_ticks  # [ticks] (< 0: early)
+        late = n + 1 - self._clock.end(old)  # [ticks] after the planned end (< 0: early)
+        retimed = self._clock.end(old) != int(old[PLAN_START]) + self.schedule.step_ticks
         if contact and step > 0:
             # An early / late touchdown: the DIPM (Eq 38, a fixed step period) plans from
-            # the COM state the ending step's pendulum had at the nominal touchdown; from
+            # the COM state the ending step's pendulum had at the planned touchdown; from
             # the actual one, a late step's extra travel read as a state error was answered
             # with steps at the reach (the timing is not a disturbance to correct).
             if late != 0:
@@ -235,13 +261,13 @@ class FootstepPlanner(LeafSystem):
         # only (the lateral residual alternates with the support side). A step the
         # adjustment moved by more than PUSHED_STEP answered a push, not a constant
         # disturbance: it is left out, as is a step that ended off its nominal tick (touchdown
-        # by contact: Eq 38's period did not hold).
+        # by contact, or the step timing adaptation: Eq 38's period did not hold).
         # Steered (control.steering): "sagittal" is the heading's axis; w_hat is kept in the
         # heading frame of the step and its offset turned back to W.
         psi = self._gait_heading(step)
         w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
         pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
-        if step > 0 and self.disturbance_gain > 0.0 and not pushed and late == 0:
+        if step > 0 and self.disturbance_gain > 0.0 and not (pushed or retimed) and late == 0:
             x3_prev = old[PLAN_X3].reshape(2, 3)
             pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
             # the ending step's pivot offset (the ankle strategy) is not a disturbance
@@ -293,7 +319,7 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_P_LAND] = [land[0], land[1], z_land]
         plan[PLAN_COM0] = np.r_[p_c, v_c]
         plan[PLAN_COP] = cop
-        plan[PLAN_START] = n + 1
+        self._clock.start(plan, n + 1)
         if psi is not None:  # the swing sole turns from its last stance yaw to its landing's
             gait = self.planner.gait
             plan[PLAN_YAW] = [gait.foot_yaw(j) for j in (step, step - 1, step + 1)]
@@ -320,17 +346,21 @@ class FootstepPlanner(LeafSystem):
 
     def _adjust(self, context, discrete_state):
         """Step adjustment (`control.step_adjust`): move the landing point of the step in
-        progress by the capture-point error carried to its touchdown."""
-        adj = self.adjustment
+        progress by the capture-point error carried to its touchdown; with the step timing
+        adaptation (`control.step_timing`) move that touchdown too when the landing point
+        is out of reach."""
+        adj, clock = self.adjustment, self._clock
         ticks = self._ticks
         h = ticks.time_step
         n = int(round(context.get_time() / h))
         old = context.get_discrete_state(0).get_value()
         k = int(old[PLAN_STEP])
-        if k < 0 or (self.touchdown is None and ticks.step_start(n + 1)):
+        clocked = self.touchdown is not None or self.timing is not None
+        if k < 0 or (not clocked and ticks.step_start(n + 1)):
             return  # before walking, or the step decision's tick (`_update` acts)
         t = (n + 1) * h  # the landing point in force from tick n + 1 on
-        tau = (old[PLAN_START] + self.schedule.step_ticks) * h - t  # to the nominal touchdown
+        end = clock.end(old)
+        tau = end * h - t  # to the planned touchdown
         if tau <= 0.0:  # a late touchdown (by contact): the landing point stays, at rest
             if np.any(old[PLAN_LAND_RATE]):
                 plan = old.copy()
@@ -341,18 +371,34 @@ class FootstepPlanner(LeafSystem):
         _, p_c, v_c = self._com_state(x, v)
         omega = self.planner.omega
         p_ref, v_ref, _ = adj.reference.posture_target(t, old)
-        delta = landing_error(
-            capture_point(p_c + h * v_c, v_c, omega), capture_point(p_ref, v_ref, omega),
-            omega, tau, adj.deadband,
-        )  # fmt: skip
+        xi, xi_plan = capture_point(p_c + h * v_c, v_c, omega), capture_point(p_ref, v_ref, omega)
         sigma = 1 if other(int(old[PLAN_STANCE])) == LEFT else -1
         psi = self._gait_heading(k + 1)  # the reach in the landing step's heading frame
+        heading = 0.0 if psi is None else psi
+        lift_off = int(old[PLAN_START]) + self.schedule.ds_ticks
+        if self.timing is None:
+            delta = landing_error(xi, xi_plan, omega, tau, adj.deadband)
+        else:  # the touchdown of Eq (2) (control.step_timing), and its landing's move
+            nominal = int(old[PLAN_START]) + self.schedule.step_ticks
+            pivot = old[PLAN_P_STANCE][:2] + old[PLAN_COP]
+            new_end, delta = choose_touchdown(
+                self.timing, (t, h, lift_off, end, nominal), old[PLAN_U], xi, xi_plan, pivot,
+                omega, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND], heading,
+                adj.deadband,
+            )  # fmt: skip
+            if new_end != end:
+                m = max(clock.swing_phase(old, n + 1), 0.0)
+                old = old.copy()
+                old[PLAN_TIMING] = [max(n + 1, lift_off), m, new_end]
+                end, tau = new_end, new_end * h - t
+                self.num_retimed += 1
+                discrete_state.get_mutable_vector(0).SetFromVector(old)
         land = adjusted_landing(
             old[PLAN_U], delta, old[PLAN_P_STANCE], sigma, adj.limits, old[PLAN_P_LAND],
-            adj.control_ticks * h, 0.0 if psi is None else psi,
+            adj.control_ticks * h, heading,
         )  # fmt: skip
         if adj.filter_time > 0.0:  # scaled by Eq (1)'s amplification relative to lift-off
-            scale = math.exp(omega * (tau - self.schedule.swing_duration))
+            scale = math.exp(omega * (tau - (end - lift_off) * h))
             land = filtered_landing(
                 old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time * min(scale, 1.0)
             )
