@@ -275,6 +275,12 @@ class PostureConfig:
     terrain_double_support_box: typing.Optional[list[float]] = field(  # noqa: UP045
         default_factory=lambda: [0.05, 0.025]
     )
+    # [-] in single support while the step answers a push (its landing point moved by the
+    # step adjustment, gait.adaptation, by more than control.step_adjust.PUSHED_STEP), the
+    # sagittal COM feedback of Eq 16 is scaled by 1 - push_yield: the posture controller
+    # leaves that part of the push to the step instead of tipping the body to fight it
+    # (control.posture.yield_to_step; 0: the paper's; no effect without adaptation)
+    push_yield: float = 0.5
 
     def __post_init__(self):
         for name in (
@@ -298,6 +304,7 @@ class PostureConfig:
         _in_range(p + "zmp_margin", self.zmp_margin, 0.0, 0.05, hi_open=True, unit="m")
         _in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
         _in_range(p + "friction_margin", self.friction_margin, 0.0, 1.0, lo_open=True)
+        _in_range(p + "push_yield", self.push_yield, 0.0, 1.0)
         _in_range(
             p + "terrain_zmp_margin", self.terrain_zmp_margin, 0.0, 0.05, hi_open=True, unit="m"
         )

@@ -17,6 +17,7 @@ from biped_drake.control.posture import (
     gravity_bias,
     nominal_inertia_matrix,
     posture_feedback,
+    yield_to_step,
 )
 
 MASS = 28.744  # [kg], Table 2
@@ -302,3 +303,46 @@ def test_posture_feedback_bad_array_inputs(override, name):
     args.update(override)
     with pytest.raises(ValueError, match=name):
         posture_feedback(**args)
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.7, -2.5])
+def test_yielding_to_a_step_scales_the_sagittal_com_feedback(heading):
+    """posture_feedback with the yielded target equals posture_feedback with the COM gains
+    along the heading's axis scaled by 1 - fraction (the other axes' unchanged; 1e-9 N):
+    for heading 0 through PostureGains with kp, kd of x scaled, for any heading by the
+    force's components in the heading frame. Fraction 0 returns the target unchanged."""
+    rng = np.random.default_rng(11)
+    R = random_rotation(rng)
+    gains = PostureGains([64.0, 64.0, 225.0], [16.0, 16.0, 30.0], [64.0] * 3, [12.0] * 3)
+    c, s = math.cos(heading), math.sin(heading)
+    to_heading = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # W -> heading frame
+    for _ in range(20):
+        p, v = rng.normal(size=3) * 0.05, rng.normal(size=3) * 0.3
+        p_ref, v_ref = p + rng.normal(size=3) * 0.03, v + rng.normal(size=3) * 0.2
+        same = yield_to_step(p_ref, v_ref, p, v, heading, 0.0)
+        assert np.array_equal(same[0], p_ref) and np.array_equal(same[1], v_ref)
+        f = rng.uniform(0.0, 1.0)
+        yp, yv = yield_to_step(p_ref, v_ref, p, v, heading, f)
+        kw = dict(gains=gains, mass=MASS, inertia=np.ones(3), w_WB_ref=np.zeros(3))
+        u_yield = posture_feedback(
+            p, v, R, np.zeros(3), p_WCm_ref=yp, R_WB_ref=R, v_WCm_ref=yv, **kw
+        )
+        u_full = posture_feedback(
+            p, v, R, np.zeros(3), p_WCm_ref=p_ref, R_WB_ref=R, v_WCm_ref=v_ref, **kw
+        )
+        g_H = to_heading @ np.array([0.0, 0.0, -G])
+        a_yield, a_full = to_heading @ u_yield[:3], to_heading @ u_full[:3]
+        weight = MASS * g_H  # the gravity bias in the heading frame (-M g)
+        np.testing.assert_allclose(
+            a_yield[0] + weight[0], (1 - f) * (a_full[0] + weight[0]), atol=1e-9
+        )
+        np.testing.assert_allclose(a_yield[1:], a_full[1:], atol=1e-9)
+        np.testing.assert_array_equal(u_yield[3:], u_full[3:])
+        if heading == 0.0:
+            scaled = PostureGains([64.0 * (1 - f), 64.0, 225.0], [16.0 * (1 - f), 16.0, 30.0],
+                                  [64.0] * 3, [12.0] * 3)  # fmt: skip
+            kw["gains"] = scaled
+            u_gain = posture_feedback(
+                p, v, R, np.zeros(3), p_WCm_ref=p_ref, R_WB_ref=R, v_WCm_ref=v_ref, **kw
+            )
+            np.testing.assert_allclose(u_yield, u_gain, atol=1e-9)

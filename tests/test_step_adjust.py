@@ -202,6 +202,11 @@ def test_adaptation_config(tmp_path):
     ):  # fmt: skip
         with pytest.raises(ConfigError, match=f"gait.{field}"):
             GaitConfig(**{field: bad})
+    from biped_drake.config import PostureConfig
+
+    for bad in (-0.1, 1.5, "half"):
+        with pytest.raises(ConfigError, match="posture.push_yield"):
+            PostureConfig(push_yield=bad)
 
 
 def _steps(log):
@@ -341,3 +346,32 @@ def test_the_landing_filter_steadies_the_landing_point_on_a_side_slope():
         change[tau], outcome[tau] = float(np.sqrt(np.mean(moves**2))), result.outcome
     assert outcome[0.02] == "completed"
     assert change[0.02] < 0.5 * change[0.0]
+
+
+@pytest.mark.slow
+def test_the_posture_controller_yields_to_a_step_that_answers_a_backward_push():
+    """14 N s backward at mid-swing of step 4 (t = 3.275 s; the README push map's -x cell at
+    50 %, 13.75 N s without the yield): with posture.push_yield 0 the posture controller
+    drives the COM back onto the step's pendulum with the stance sole's force and leans the
+    body back past 30 deg (a fall); with the default 0.5 the walk goes on, and the same 10 s
+    walk without a push is bitwise the one without the yield (its landings never move by a
+    centimetre)."""
+    from biped_drake.config import PostureConfig
+
+    outcomes = {}
+    for push_yield in (0.0, 0.5):
+        g = GaitConfig(adaptation=True, step_timing=True)
+        config = WalkConfig(duration=7.5, verify_every=0, gait=g,
+                            posture=PostureConfig(push_yield=push_yield))  # fmt: skip
+        config.pushes.append(load_push("3.275,-140,0,0,0.1"))
+        result = run_walk(config)
+        outcomes[push_yield] = (result.outcome, result.reason)
+    assert outcomes[0.0][0] == "fell" and "tilt" in outcomes[0.0][1]
+    assert outcomes[0.5][0] == "completed"
+    logs = []
+    for push_yield in (0.0, 0.5):
+        g = GaitConfig(adaptation=True)
+        config = WalkConfig(duration=10.0, verify_every=0, gait=g,
+                            posture=PostureConfig(push_yield=push_yield))  # fmt: skip
+        logs.append(run_walk(config).log["x"])
+    assert np.array_equal(logs[0], logs[1])

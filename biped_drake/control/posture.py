@@ -4,6 +4,8 @@
 moment about the COM], both in world, with the nominal inertia H_n
 (``nominal_inertia_matrix``) and the gravity bias b_n (``gravity_bias``). The foot-wrench QP
 that distributes u_E* to the feet (Eqs 17-36) is `biped_drake.control.foot_wrench_qp`.
+``yield_to_step`` moves the COM target toward the measured COM along the walk's sagittal
+axis while a step answers a push (extension, `posture.push_yield`).
 
 It runs once per control period of the walk, so its arithmetic is one compiled kernel
 (``biped_drake._jit.kernel``) behind cheap input checks. The input checks here
@@ -29,6 +31,7 @@ __all__ = [
     "gravity_bias",
     "nominal_inertia_matrix",
     "posture_feedback",
+    "yield_to_step",
 ]
 
 GRAVITY_W = (0.0, 0.0, -GRAVITY)  # [m/s^2], gravity in world
@@ -262,3 +265,25 @@ def posture_feedback(
         gains.kp_rot, gains.kd_rot, float(mass), inertia_a, g_a, False, out,
     )  # fmt: skip
     return out
+
+
+def yield_to_step(p_ref, v_ref, p_c, v_c, heading: float, fraction: float):
+    """Return the COM target (p [m], v [m/s]) (3,) each in W moved toward the measured COM
+    (p_c, v_c) by `fraction` in [0, 1] of the error along the horizontal axis at yaw
+    `heading` [rad] about world z: Eq 16's COM feedback along that axis scaled by
+    1 - fraction, the other axes unchanged.
+
+    Why (extension, `posture.push_yield`): after a push the target is still the pendulum
+    from the step's touchdown, and in single support the COM force that would bring the COM
+    back onto it acts at the sole, ~0.46 m below the COM: its moment tips the body (a 14 N s
+    push backward at mid-swing leant it back past 30 deg while the COM was 2.7 cm behind the
+    target). The step adjustment answers the push by the landing point; the posture
+    controller then gives up part of the sagittal error instead of the body's attitude.
+    """
+    a = np.array([math.cos(heading), math.sin(heading), 0.0])
+    f = float(fraction)
+    p = np.array(p_ref, dtype=float)
+    v = np.array(v_ref, dtype=float)
+    p += f * float(a @ (np.asarray(p_c, float) - p)) * a
+    v += f * float(a @ (np.asarray(v_c, float) - v)) * a
+    return p, v

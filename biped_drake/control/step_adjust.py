@@ -40,7 +40,16 @@ import numpy as np
 
 from biped_drake.rotation import turn_xy
 
-__all__ = ["StepLimits", "adjusted_landing", "capture_point", "filtered_landing", "landing_error"]
+__all__ = [
+    "PUSHED_STEP",
+    "StepLimits",
+    "adjusted_landing",
+    "capture_point",
+    "filtered_landing",
+    "landing_error",
+]
+
+PUSHED_STEP = 0.01  # [m] a step whose landing point moved by more than this answers a push
 
 
 @dataclass(frozen=True)

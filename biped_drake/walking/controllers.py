@@ -42,12 +42,14 @@ from biped_drake.control.plan import (
     PLAN_STANCE,
     PLAN_START,
     PLAN_STEP,
+    PLAN_U,
     PLAN_YAW,
     StepClock,
     other,
 )
-from biped_drake.control.posture import PostureGains, posture_feedback
+from biped_drake.control.posture import PostureGains, posture_feedback, yield_to_step
 from biped_drake.control.reference import WalkingReference
+from biped_drake.control.step_adjust import PUSHED_STEP
 from biped_drake.control.swing import (
     clearance_phase,
     clearance_swing,
@@ -174,7 +176,12 @@ class _UpperLayer(LeafSystem):
 
 
 class PostureController(_UpperLayer):
-    """COM/attitude feedback (Eq 16) distributed to the feet by the QP (Eqs 22-36)."""
+    """COM/attitude feedback (Eq 16) distributed to the feet by the QP (Eqs 22-36).
+
+    push_yield: in single support while the plan's landing point has been moved by the step
+    adjustment by more than PUSHED_STEP (the step answers a push), the sagittal COM
+    feedback is scaled by 1 - push_yield (`control.posture.yield_to_step`; 0: the paper's).
+    """
 
     def __init__(
         self,
@@ -188,8 +195,12 @@ class PostureController(_UpperLayer):
         control_ticks: int = 1,
         gravity=(0.0, 0.0, -GRAVITY),
         clock: StepClock | None = None,
+        push_yield: float = 0.0,
     ):
         super().__init__()
+        if not 0.0 <= push_yield <= 1.0:
+            raise ValueError(f"push_yield must be in [0, 1], got {push_yield}")
+        self.push_yield = float(push_yield)
         self.robot, self.legs, self.schedule, self.ref, self.qp = (
             robot,
             legs,
@@ -226,6 +237,11 @@ class PostureController(_UpperLayer):
         p_c = dynamics.center_of_mass(robot.tree, kin)
         v_c = dynamics.com_jacobian(robot.tree, kin) @ v
         p_ref, v_ref, a_ref = self.ref.posture_target(t1, plan)
+        if self.push_yield > 0.0 and support != DOUBLE and plan[PLAN_STEP] >= 0:
+            moved = plan[PLAN_P_LAND][:2] - plan[PLAN_U]
+            if moved[0] * moved[0] + moved[1] * moved[1] > PUSHED_STEP * PUSHED_STEP:
+                heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's walk)
+                p_ref, v_ref = yield_to_step(p_ref, v_ref, p_c, v_c, heading, self.push_yield)
         R_ref, w_ref = self.ref.attitude(t1)
         u_star = posture_feedback(
             p_c, v_c, x[3:12].reshape(3, 3), v[3:6],

@@ -234,6 +234,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             setup.inertia,
             control_ticks=config.control_ticks,
             clock=clock,
+            push_yield=p.push_yield,
         )  # fmt: skip
     )
     posture.set_name("posture_controller")

@@ -45,6 +45,7 @@ from biped_drake.control.plan import (
 from biped_drake.control.reference import WalkingReference
 from biped_drake.control.steering import SteeredGait
 from biped_drake.control.step_adjust import (
+    PUSHED_STEP,
     StepLimits,
     adjusted_landing,
     capture_point,
@@ -61,7 +62,7 @@ from biped_drake.model.robot import RobotModel
 from biped_drake.rotation import turn_xy
 from biped_drake.walking.controllers import RobotState
 
-__all__ = ["PUSHED_STEP", "FootstepPlanner", "StepAdjustment", "Touchdown"]
+__all__ = ["FootstepPlanner", "StepAdjustment", "Touchdown"]
 
 
 class FootstepPlanner(LeafSystem):
@@ -413,9 +414,6 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
         self.num_adjustments += moved
-
-
-PUSHED_STEP = 0.01  # [m] a step adjusted by more than this answered a push (FootstepPlanner)
 
 
 @dataclass(frozen=True)
