@@ -32,8 +32,10 @@ from pathlib import Path
 __all__ = [
     "Progress",
     "ScriptParser",
+    "add_set_argument",
     "build_parser",
     "config_from_args",
+    "config_setting",
     "default_out_dir",
     "load_robot",
     "main",
@@ -42,6 +44,7 @@ __all__ = [
     "positive",
     "positive_int",
     "resolve_out",
+    "settings_of",
     "walk_main",
 ]
 
@@ -102,6 +105,46 @@ def number(kind=float, lo: float | None = None, lo_open: bool = False):
         return value
 
     return parse
+
+
+def config_setting(text: str) -> tuple[str, object]:
+    """Return (dotted config field, value) of 'KEY=VALUE' (argparse type of the sweeps'
+    --set): VALUE read as YAML (0.5, true, [1, 2], a string); whether the field exists and
+    the value fits is the caller's check (`walking.task.config_from_params`)."""
+    import yaml
+
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(c.isspace() for c in key):
+        raise argparse.ArgumentTypeError(
+            f"expected KEY=VALUE (e.g. posture.push_yield=0), got {text!r}"
+        )
+    try:
+        return key, yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise argparse.ArgumentTypeError(f"{key}: the value {value!r} is not YAML") from None
+
+
+def add_set_argument(parser: argparse.ArgumentParser) -> None:
+    """Add the sweeps' repeatable ``--set KEY=VALUE`` (a config field of every walk)."""
+    parser.add_argument(
+        "--set", type=config_setting, action="append", default=[], metavar="KEY=VALUE",
+        help="a config field of every walk, dotted (e.g. posture.push_yield=0); repeatable",
+    )  # fmt: skip
+
+
+def settings_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> dict:
+    """Return {dotted field: value} of args.set, checked against the config (an unknown
+    field or a bad value is parser.error: one line, exit status 2)."""
+    from biped_drake.config import ConfigError
+    from biped_drake.walking.task import config_from_params
+
+    settings = dict(args.set)
+    try:
+        config_from_params(settings)
+    except ConfigError as err:
+        parser.error(f"argument --set: {err}")
+    return settings
 
 
 positive = number(float, 0.0, lo_open=True)  # a float > 0

@@ -3,7 +3,8 @@
 
     python diagrams/push_map.py [--plant impulse] [--step 4] [--resolution 0.25]
         [--max-impulse 32] [--phases ds 20 50 80] [--directions 8] [--adaptation]
-        [--arm-swing] [--touchdown contact] [--step-timing] [--workers N | --scheduler ADDRESS]
+        [--arm-swing] [--touchdown contact] [--step-timing] [--set KEY=VALUE ...]
+        [--workers N | --scheduler ADDRESS]
         [--out results/push_map]
 
 The default walk (0.25 m/s, 0.5 s/step) is pushed once at the torso (the base link) for 0.1
@@ -20,7 +21,8 @@ per cell) and push_map.png (polar maps per phase) in --out; prints the table, th
 last. --adaptation walks with the step adjustment on (`gait.adaptation`; default: the
 paper's planner), --arm-swing with the arm swing (`gait.arm_swing`), --touchdown contact
 with the swing ended by the sole's contact (`gait.touchdown`), --step-timing with the
-swing shortened when its landing is out of reach (`gait.step_timing`, with --adaptation).
+swing shortened when its landing is out of reach (`gait.step_timing`, with --adaptation);
+--set KEY=VALUE sets any other config field of every walk (e.g. posture.push_yield=0).
 Exit status 0, 2 bad arguments (or an --out folder that holds another sweep's runs), 130
 interrupted.
 """
@@ -36,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_drake.cli import ScriptParser, positive, positive_int
+from biped_drake.cli import ScriptParser, add_set_argument, positive, positive_int, settings_of
 from biped_drake.config import WalkConfig
 from biped_drake.model.robot import RobotModel
 from biped_drake.sweep import add_sweep_arguments, run_sweep, setup_errors_exit
@@ -135,6 +137,7 @@ def build_parser() -> ScriptParser:
         "--step-timing", action="store_true",
         help="swings shortened when the landing is out of reach (gait.step_timing)",
     )  # fmt: skip
+    add_set_argument(p)
     add_sweep_arguments(p, default_out="results/push_map")
     return p
 
@@ -171,7 +174,7 @@ def bisect(cells, args, session) -> list:
                 args.arm_swing,
                 args.touchdown,
                 args.step_timing,
-            )
+            ) | dict(args.set)
         result = run_sweep(
             runs, walk_task, args.out, workers=args.workers, scheduler=args.scheduler,
             retries=args.retries, session=session,
@@ -238,6 +241,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.step_timing and not args.adaptation:
         parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
+    settings_of(parser, args)  # a bad --set: exit status 2 before any walk
     _check_phases(parser, args.phases)
     angles = [360.0 * i / args.directions for i in range(args.directions)]
     cells = [Cell(ph, a, push_time(ph, args.step)) for ph in args.phases for a in angles]

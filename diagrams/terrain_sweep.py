@@ -4,6 +4,7 @@ per terrain.
 
     python diagrams/terrain_sweep.py [--plant impulse] [--duration 10] [--families ...]
         [--adaptation] [--arm-swing] [--touchdown contact] [--step-timing] [--known]
+        [--set KEY=VALUE ...]
         [--workers N | --scheduler ADDRESS] [--out results/terrain_sweep]
 
 The default walk (0.25 m/s) over each terrain of the families (every feature starts at x =
@@ -17,7 +18,8 @@ Dask task per walk; writes results.csv and sweep.json, terrain_sweep.png (a bar 
 by family) in --out and prints the table. --adaptation: the step adjustment on
 (`gait.adaptation`), --arm-swing the arm swing (`gait.arm_swing`), --touchdown contact the
 swing ended by the sole's contact (`gait.touchdown`), --step-timing the swing shortened when
-its landing is out of reach (`gait.step_timing`, with --adaptation). Exit status 0 (whatever
+its landing is out of reach (`gait.step_timing`, with --adaptation), --set KEY=VALUE any
+other config field of every walk (e.g. posture.push_yield=0). Exit status 0 (whatever
 passed), 2 bad arguments (or an --out folder that holds another sweep's runs), 130
 interrupted.
 """
@@ -27,7 +29,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from biped_drake.cli import ScriptParser, positive
+from biped_drake.cli import ScriptParser, add_set_argument, positive, settings_of
 from biped_drake.config import WalkConfig
 from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args, setup_errors_exit
 from biped_drake.walking.task import walk_task
@@ -67,6 +69,7 @@ def build_parser() -> ScriptParser:
         "--step-timing", action="store_true",
         help="swings shortened when the landing is out of reach (gait.step_timing)",
     )  # fmt: skip
+    add_set_argument(p)
     p.add_argument(
         "--families", nargs="+", choices=list(FAMILIES), default=list(FAMILIES),
         help="terrain families (all)",
@@ -125,6 +128,7 @@ def runs_of(args, specs: list[str]) -> list[dict]:
         | ({"gait.arm_swing": True} if args.arm_swing else {})
         | ({"gait.touchdown": "contact"} if args.touchdown == "contact" else {})
         | ({"gait.step_timing": True} if args.step_timing else {})
+        | dict(args.set)
         for s in specs
     ]  # fmt: skip
 
@@ -135,6 +139,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.step_timing and not args.adaptation:
         parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
+    settings_of(parser, args)  # a bad --set: exit status 2 before any walk
     v = WalkConfig().gait.velocity
     specs = [s for fam in args.families for s in FAMILIES[fam]]
     runs = runs_of(args, specs)

@@ -558,3 +558,36 @@ def test_terrain_sweep_tables_a_run_whose_task_raised(monkeypatch, tmp_path):
     assert terrain_sweep._at(rows[0]) == "" and terrain_sweep._at(rows[1]) == " 4.2 s"
     out = terrain_sweep.plot(rows, 0.25, tmp_path / "t.png", "impulse")
     assert Path(out).stat().st_size > 0
+
+
+def test_sweeps_pass_the_step_timing_and_any_setting_to_the_walks(monkeypatch, capsys):
+    """--step-timing and --set KEY=VALUE (repeatable, YAML values) reach every walk's params
+    and config; --step-timing without --adaptation, an unknown field or a bad value is one
+    line on stderr and exit status 2 before any walk."""
+    from biped_drake.walking.task import config_from_params
+
+    argv = ["--adaptation", "--step-timing", "--set", "posture.push_yield=0",
+            "--set", "gait.min_swing=0.3"]  # fmt: skip
+    push_map = _script_module("push_map", monkeypatch)
+    args = push_map.build_parser().parse_args(argv)
+    assert dict(args.set) == {"posture.push_yield": 0, "gait.min_swing": 0.3}
+    cell = push_map.Cell("50", 90.0, 3.3)
+    params = push_map.params_of(cell, 2.0, "impulse", True, step_timing=True) | dict(args.set)
+    config = config_from_params(params)
+    assert config.gait.step_timing and config.posture.push_yield == 0.0
+    assert config.gait.min_swing == 0.3
+    terrain_sweep = _script_module("terrain_sweep", monkeypatch)
+    (run,) = terrain_sweep.runs_of(terrain_sweep.build_parser().parse_args(argv), ["slope:8"])
+    config = config_from_params(run)
+    assert config.gait.step_timing and config.posture.push_yield == 0.0
+    for module in (push_map, terrain_sweep):
+        for bad, says in (
+            (["--step-timing"], "needs --adaptation"),
+            (["--set", "posture.nope=1"], "posture.nope: unknown config field"),
+            (["--set", "posture.push_yield=2"], "posture.push_yield: must be in [0, 1]"),
+            (["--set", "push_yield"], "expected KEY=VALUE"),
+        ):
+            with pytest.raises(SystemExit) as exit_info:
+                module.main(bad + ["--workers", "0"])
+            err = capsys.readouterr().err
+            assert exit_info.value.code == 2 and says in err and err.count("\n") == 1, err
