@@ -135,10 +135,13 @@ def add_set_argument(parser: argparse.ArgumentParser) -> None:
 
 def settings_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> dict:
     """Return {dotted field: value} of args.set, checked against the config (an unknown
-    field or a bad value is parser.error: one line, exit status 2)."""
+    field or a bad value is parser.error: one line, exit status 2), as is a sweep's
+    --step-timing without its --adaptation."""
     from biped_drake.config import ConfigError
     from biped_drake.walking.task import config_from_params
 
+    if getattr(args, "step_timing", False) and not getattr(args, "adaptation", False):
+        parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
     settings = dict(args.set)
     try:
         config_from_params(settings)

@@ -2,8 +2,8 @@
 """Walking acceptance over a grid of commands (velocity x step period) on each plant, on Dask.
 
     python diagrams/command_sweep.py [--plants impulse drake] [--velocities 0 0.1 ...]
-        [--periods 0.4 0.45 ...] [--duration 10] [--adaptation]
-        [--workers N | --scheduler ADDRESS] [--out results/command_sweep]
+        [--periods 0.4 0.45 ...] [--duration 10] [--adaptation] [--step-timing]
+        [--set KEY=VALUE ...] [--workers N | --scheduler ADDRESS] [--out results/command_sweep]
 
 Every (plant, v, T) is one 10 s walk (`biped_drake.walking.task.walk_task`, one Dask task
 each); a walk passes the default walk's acceptance when it completes without a fall, its mean
@@ -11,8 +11,10 @@ speed over the last 5 s is within 10 % of v (2 cm/s at v = 0), its COM RMS error
 1 cm, its ZMP stays inside the support polygon and its lateral drift is under 0.15 m. Writes
 results.csv and sweep.json (biped_drake.sweep) and command_sweep.png (a pass/fail map per
 plant with the ZMP margins) in --out; a rerun with the same --out skips the walks done.
---adaptation: the step adjustment on (`gait.adaptation`). Exit status 0 all pass, 1 some
-fail, 2 bad arguments, 130 interrupted.
+--adaptation: the step adjustment on (`gait.adaptation`); --step-timing: the swing shortened
+when its landing is out of reach (`gait.step_timing`, with --adaptation); --set KEY=VALUE any
+other config field of every walk. Exit status 0 all pass, 1 some fail, 2 bad arguments, 130
+interrupted.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import itertools
 import sys
 from pathlib import Path
 
-from biped_drake.cli import ScriptParser, nonnegative, positive
+from biped_drake.cli import ScriptParser, add_set_argument, nonnegative, positive, settings_of
 from biped_drake.config import ConfigError
 from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args, setup_errors_exit
 from biped_drake.walking.task import config_from_params, walk_task
@@ -61,6 +63,11 @@ def build_parser() -> ScriptParser:
     )  # fmt: skip
     p.add_argument("--duration", type=positive, default=10.0, help="simulated s per walk (10)")
     p.add_argument("--adaptation", action="store_true", help="step adjustment on (gait.adaptation)")
+    p.add_argument(
+        "--step-timing", action="store_true",
+        help="swings shortened when the landing is out of reach (gait.step_timing)",
+    )  # fmt: skip
+    add_set_argument(p)
     add_sweep_arguments(p, default_out="results/command_sweep")
     return p
 
@@ -105,10 +112,14 @@ def main(argv=None) -> int:
     """Run the sweep; return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    settings = settings_of(parser, args)
     runs = []
     for plant, v, T in itertools.product(args.plants, args.velocities, args.periods):
         params = {"plant": plant, "gait.velocity": v, "gait.step_period": T,
                   "duration": args.duration, "gait.adaptation": args.adaptation}  # fmt: skip
+        if args.step_timing:  # (only when on: the runs' ids unchanged otherwise)
+            params["gait.step_timing"] = True
+        params |= settings
         try:
             config_from_params(params)
         except ConfigError as err:

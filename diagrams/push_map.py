@@ -239,8 +239,6 @@ def main(argv=None) -> int:
     """Run the push map; return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.step_timing and not args.adaptation:
-        parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
     settings_of(parser, args)  # a bad --set: exit status 2 before any walk
     _check_phases(parser, args.phases)
     angles = [360.0 * i / args.directions for i in range(args.directions)]

@@ -137,8 +137,6 @@ def main(argv=None) -> int:
     """Run the terrain sweep; return the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.step_timing and not args.adaptation:
-        parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
     settings_of(parser, args)  # a bad --set: exit status 2 before any walk
     v = WalkConfig().gait.velocity
     specs = [s for fam in args.families for s in FAMILIES[fam]]
