@@ -36,6 +36,7 @@ __all__ = [
     "build_parser",
     "config_from_args",
     "config_setting",
+    "controller_label",
     "default_out_dir",
     "load_robot",
     "main",
@@ -148,6 +149,20 @@ def settings_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> di
     except ConfigError as err:
         parser.error(f"argument --set: {err}")
     return settings
+
+
+def controller_label(args: argparse.Namespace) -> str:
+    """Return ", step adjustment, ..." naming a sweep's controller options (for a figure's
+    title; "" for the paper's controller): the flags given and the --set fields."""
+    parts = [
+        ("step adjustment", getattr(args, "adaptation", False)),
+        ("arm swing", getattr(args, "arm_swing", False)),
+        ("touchdown by contact", getattr(args, "touchdown", "time") == "contact"),
+        ("step timing", getattr(args, "step_timing", False)),
+    ]
+    names = [name for name, on in parts if on]
+    names += [f"{key}={value}" for key, value in getattr(args, "set", [])]
+    return "".join(", " + name for name in names)
 
 
 positive = number(float, 0.0, lo_open=True)  # a float > 0

@@ -38,7 +38,14 @@ from pathlib import Path
 
 import numpy as np
 
-from biped_drake.cli import ScriptParser, add_set_argument, positive, positive_int, settings_of
+from biped_drake.cli import (
+    ScriptParser,
+    add_set_argument,
+    controller_label,
+    positive,
+    positive_int,
+    settings_of,
+)
 from biped_drake.config import WalkConfig
 from biped_drake.model.robot import RobotModel
 from biped_drake.sweep import add_sweep_arguments, run_sweep, setup_errors_exit
@@ -265,12 +272,7 @@ def main(argv=None) -> int:
         print(f"{c.phase:>6s} {describe(c.angle):>14s}  {at_least}{c.lo:6.2f}"
               f"         ({c.lo / mass:.3f}, {c.walks})")  # fmt: skip
     worst = min(cells, key=lambda c: c.lo)
-    label = (
-        (", step adjustment" if args.adaptation else "")
-        + (", arm swing" if args.arm_swing else "")
-        + (", touchdown by contact" if args.touchdown == "contact" else "")
-        + (", step timing" if args.step_timing else "")
-    )
+    label = controller_label(args)
     figure = plot(cells, args.phases, out / "push_map.png", args.max_impulse, args.plant, label)
     print(f"figure: {figure}")
     print(f"worst cell: {worst.phase} {describe(worst.angle)}: {worst.lo:g} N s "

@@ -29,7 +29,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from biped_drake.cli import ScriptParser, add_set_argument, positive, settings_of
+from biped_drake.cli import ScriptParser, add_set_argument, controller_label, positive, settings_of
 from biped_drake.config import WalkConfig
 from biped_drake.sweep import add_sweep_arguments, run_sweep_from_args, setup_errors_exit
 from biped_drake.walking.task import walk_task
@@ -85,8 +85,11 @@ def _at(row: dict) -> str:
     return "" if end is None else f" {float(end):.1f} s"
 
 
-def plot(rows: list[dict], velocity: float, path: Path, plant: str, known: bool = False) -> Path:
-    """Save terrain_sweep.png: per family the speed ratio of each terrain, colored pass/fail."""
+def plot(
+    rows: list[dict], velocity: float, path: Path, plant: str, known: bool = False, label: str = ""
+) -> Path:
+    """Save terrain_sweep.png: per family the speed ratio of each terrain, colored pass/fail;
+    label: the controller's options in the titles (`cli.controller_label`)."""
     from matplotlib.figure import Figure
 
     families = [f for f in FAMILIES if any(r["terrain"] in FAMILIES[f] for r in rows)]
@@ -111,8 +114,8 @@ def plot(rows: list[dict], velocity: float, path: Path, plant: str, known: bool 
         ax.set_ylim(0, 1.3)
         ax.set_ylabel("speed / command")
         ax.set_title(
-            f"{fam} ({'known' if known else 'blind'}, {plant} plant): speed / command; green "
-            "passes, red text: fell",
+            f"{fam} ({'known' if known else 'blind'}, {plant} plant{label}): speed / command; "
+            "green passes, red text: fell",
             fontsize="medium", loc="left",
         )  # fmt: skip
     fig.tight_layout()
@@ -156,7 +159,10 @@ def main(argv=None) -> int:
         )
     n = sum(passed(r, v) for r in rows)
     if rows:
-        fig = plot(rows, v, Path(args.out) / "terrain_sweep.png", args.plant, args.known)
+        fig = plot(
+            rows, v, Path(args.out) / "terrain_sweep.png", args.plant, args.known,
+            controller_label(args),
+        )  # fmt: skip
         print(f"figure: {fig}")
     kind = "known-terrain" if args.known else "blind"
     print(f"{n} of {len(rows)} {kind} walks pass; sweep wall time {result.wall_time:.0f} s")

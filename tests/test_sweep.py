@@ -571,6 +571,11 @@ def test_sweeps_pass_the_step_timing_and_any_setting_to_the_walks(monkeypatch, c
     push_map = _script_module("push_map", monkeypatch)
     args = push_map.build_parser().parse_args(argv)
     assert dict(args.set) == {"posture.push_yield": 0, "gait.min_swing": 0.3}
+    from biped_drake.cli import controller_label
+
+    label = ", step adjustment, step timing, posture.push_yield=0, gait.min_swing=0.3"
+    assert controller_label(args) == label  # the figures' titles
+    assert controller_label(push_map.build_parser().parse_args([])) == ""
     cell = push_map.Cell("50", 90.0, 3.3)
     params = push_map.params_of(cell, 2.0, "impulse", True, step_timing=True) | dict(args.set)
     config = config_from_params(params)
