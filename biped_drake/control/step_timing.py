@@ -27,7 +27,8 @@ up" when the error grows; here a one-dimensional search over the control ticks):
 with reach(., tau) the point the foot can reach by then (the step's bounds and the foot's
 speed over tau: `step_adjust.adjusted_landing`), tau_cur the remaining time planned now and
 c [m/s] the weight of the timing's change (`gait.timing_weight`). A landing within reach at
-tau_cur keeps its timing; the swing lasts between `gait.min_swing` and `gait.max_swing`.
+tau_cur keeps its timing; the swing lasts between `gait.min_swing` and the nominal swing
+plus `gait.max_swing_stretch` (0 by default: shortened only; docs/decisions.md).
 
 Frames: world W, horizontal (x, y) [m, m/s]. Imports: numpy, math, biped_drake.control.
 """
