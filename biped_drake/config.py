@@ -19,12 +19,12 @@ both live in ``biped_drake.config_yaml`` and are importable from here too.
 Units: SI, stated per field [m], [s], [m/s].
 """
 
-import math
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from biped_drake import model_path, models_dir
+from biped_drake.config_checks import ConfigError, as_float_list, choice, in_range, vector
 
 __all__ = [
     "CommandConfig",
@@ -39,77 +39,6 @@ __all__ = [
 PLANTS = ("impulse", "drake")
 MAX_TIME_STEP = 0.002  # [s] the coarsest plant step the default walk runs at (2^-8 diverges)
 SUPPORT_FEET = ("right", "left")
-
-
-class ConfigError(ValueError):
-    """A configuration value is invalid; ``field`` is its dotted name (e.g. ``gait.velocity``)."""
-
-    def __init__(self, field_name: str, reason: str):
-        super().__init__(f"{field_name}: {reason}")
-        self.field = field_name
-        self.reason = reason
-
-
-# --- field checks (each raises ConfigError naming the field) --------------------------------
-
-
-def _number(name: str, value) -> float:
-    """Return value as a finite float, or raise ConfigError naming the field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, f"must be a number, got {value!r} ({type(value).__name__})")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(name, f"must be finite, got {value!r}")
-    return value
-
-
-def _in_range(name: str, value, lo=None, hi=None, *, lo_open=False, hi_open=False, unit=""):
-    """Check lo <= value <= hi (open ends when asked); return the float value."""
-    x = _number(name, value)
-    lo_ok = lo is None or (x > lo if lo_open else x >= lo)
-    hi_ok = hi is None or (x < hi if hi_open else x <= hi)
-    if not (lo_ok and hi_ok):
-        u = f" {unit}" if unit else ""
-        if hi is None:
-            want = f"{'>' if lo_open else '>='} {lo:g}{u}"
-        elif lo is None:
-            want = f"{'<' if hi_open else '<='} {hi:g}{u}"
-        else:
-            left = "(" if lo_open else "["
-            right = ")" if hi_open else "]"
-            want = f"in {left}{lo:g}, {hi:g}{right}{u}"
-        raise ConfigError(name, f"must be {want}, got {x:g}")
-    return x
-
-
-def _vector(name: str, value, size: int, *, lo=None, lo_open=False, unit="") -> list[float]:
-    """Check a list of `size` finite numbers, each >= lo (> lo when lo_open); return floats."""
-    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
-        raise ConfigError(name, f"must be a list of {size} numbers, got {value!r}")
-    if len(value) != size:
-        raise ConfigError(name, f"must have {size} entries, got {len(value)}")
-    out = []
-    for i, v in enumerate(value):
-        out.append(_in_range(f"{name}[{i}]", v, lo, None, lo_open=lo_open, unit=unit))
-    return out
-
-
-def _choice(name: str, value, choices) -> str:
-    """Check value is one of the strings in choices."""
-    if not isinstance(value, str) or value not in choices:
-        want = ", ".join(repr(c) for c in choices)
-        raise ConfigError(name, f"must be one of {want}, got {value!r}")
-    return value
-
-
-def _as_float_list(value):
-    """Return tuples/arrays as lists of float (for YAML dumping); leave other values alone."""
-    if isinstance(value, (list, tuple)) or hasattr(value, "tolist"):
-        try:
-            return [float(v) for v in value]
-        except (TypeError, ValueError):
-            return value  # validate() reports it
-    return value
 
 
 # --- the configuration ------------------------------------------------------------------------
@@ -175,73 +104,73 @@ class GaitConfig:
     timing_weight: float = 0.05  # [m/s]
 
     def __post_init__(self):
-        self.poles = _as_float_list(self.poles)
+        self.poles = as_float_list(self.poles)
         self.validate()
 
     def validate(self, prefix: str = "gait") -> None:
         """Raise ConfigError naming the first invalid field; return None when all are valid."""
         p = f"{prefix}."
-        _in_range(p + "velocity", self.velocity, 0.0, 0.6, unit="m/s")
-        T = _in_range(p + "step_period", self.step_period, 0.3, 1.0, unit="s")
-        _in_range(p + "max_step_yaw", self.max_step_yaw, 0.0, 0.6, lo_open=True, unit="rad")
+        in_range(p + "velocity", self.velocity, 0.0, 0.6, unit="m/s")
+        T = in_range(p + "step_period", self.step_period, 0.3, 1.0, unit="s")
+        in_range(p + "max_step_yaw", self.max_step_yaw, 0.0, 0.6, lo_open=True, unit="rad")
         check_steering(p, self.lateral_velocity, self.yaw_rate, T, self.max_step_yaw)
-        ds = _in_range(p + "double_support", self.double_support, 0.0, unit="s")
+        ds = in_range(p + "double_support", self.double_support, 0.0, unit="s")
         if ds >= 0.5 * T:
             raise ConfigError(
                 p + "double_support",
                 f"must be less than half the step period ({0.5 * T:g} s), got {ds:g}",
             )
-        _in_range(p + "step_width", self.step_width, 0.0, 0.5, lo_open=True, unit="m")
-        _in_range(p + "swing_height", self.swing_height, 0.0, 0.2, lo_open=True, unit="m")
-        _in_range(p + "start_time", self.start_time, 0.0, unit="s")
-        poles = _vector(p + "poles", self.poles, 3)
+        in_range(p + "step_width", self.step_width, 0.0, 0.5, lo_open=True, unit="m")
+        in_range(p + "swing_height", self.swing_height, 0.0, 0.2, lo_open=True, unit="m")
+        in_range(p + "start_time", self.start_time, 0.0, unit="s")
+        poles = vector(p + "poles", self.poles, 3)
         for i, z in enumerate(poles):
             if abs(z) >= 1.0:
                 raise ConfigError(
                     f"{p}poles[{i}]", f"must lie inside the unit circle (|z| < 1), got {z:g}"
                 )
-        h = _in_range(p + "com_height", self.com_height, 0.0, 2.0, unit="m")
+        h = in_range(p + "com_height", self.com_height, 0.0, 2.0, unit="m")
         if 0.0 < h < 0.05:
             raise ConfigError(
                 p + "com_height", f"must be 0 (standing pose) or >= 0.05 m, got {h:g}"
             )
-        L = _in_range(p + "max_step_length", self.max_step_length, 0.0, 1.0, lo_open=True)
+        L = in_range(p + "max_step_length", self.max_step_length, 0.0, 1.0, lo_open=True)
         if self.velocity * T > L:
             raise ConfigError(
                 p + "velocity",
                 f"step length velocity * step_period = {self.velocity * T:g} m exceeds "
                 f"{p}max_step_length = {L:g} m",
             )
-        _choice(p + "first_support", self.first_support, SUPPORT_FEET)
+        choice(p + "first_support", self.first_support, SUPPORT_FEET)
         n = self.ramp_steps
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 20:
             raise ConfigError(p + "ramp_steps", f"must be an integer in [0, 20], got {n!r}")
-        _in_range(p + "disturbance_gain", self.disturbance_gain, 0.0, 1.0, hi_open=True)
+        in_range(p + "disturbance_gain", self.disturbance_gain, 0.0, 1.0, hi_open=True)
         if not isinstance(self.adaptation, bool):
             raise ConfigError(p + "adaptation", f"must be true or false, got {self.adaptation!r}")
-        _in_range(p + "max_foot_speed", self.max_foot_speed, 0.0, 10.0, lo_open=True, unit="m/s")
-        _in_range(p + "adjust_deadband", self.adjust_deadband, 0.0, 0.05, unit="m")
-        _in_range(p + "adjust_filter", self.adjust_filter, 0.0, 0.2, unit="s")
+        in_range(p + "max_foot_speed", self.max_foot_speed, 0.0, 10.0, lo_open=True, unit="m/s")
+        in_range(p + "adjust_deadband", self.adjust_deadband, 0.0, 0.05, unit="m")
+        in_range(p + "adjust_filter", self.adjust_filter, 0.0, 0.2, unit="s")
         n = self.lateral_horizon
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 10:
             raise ConfigError(p + "lateral_horizon", f"must be an integer in [0, 10], got {n!r}")
-        _in_range(p + "cop_offset", self.cop_offset, 0.0, 0.05, unit="m")
-        _in_range(p + "sagittal_cop_offset", self.sagittal_cop_offset, 0.0, 0.08, unit="m")
+        in_range(p + "cop_offset", self.cop_offset, 0.0, 0.05, unit="m")
+        in_range(p + "sagittal_cop_offset", self.sagittal_cop_offset, 0.0, 0.08, unit="m")
         if not isinstance(self.arm_swing, bool):
             raise ConfigError(p + "arm_swing", f"must be true or false, got {self.arm_swing!r}")
-        _choice(p + "touchdown", self.touchdown, ("time", "contact"))
-        _in_range(p + "touchdown_force", self.touchdown_force, 0.0, 1000.0, lo_open=True, unit="N")
-        _in_range(p + "earliest_touchdown", self.earliest_touchdown, 0.0, 1.0, lo_open=True)
-        _in_range(p + "max_swing_extension", self.max_swing_extension, 0.0, 1.0, unit="s")
-        _in_range(p + "extension_speed", self.extension_speed, 0.0, 2.0, unit="m/s")
-        _in_range(p + "early_touchdown_height", self.early_touchdown_height, 0.0, 0.2, unit="m")
+        choice(p + "touchdown", self.touchdown, ("time", "contact"))
+        in_range(p + "touchdown_force", self.touchdown_force, 0.0, 1000.0, lo_open=True, unit="N")
+        in_range(p + "earliest_touchdown", self.earliest_touchdown, 0.0, 1.0, lo_open=True)
+        in_range(p + "max_swing_extension", self.max_swing_extension, 0.0, 1.0, unit="s")
+        in_range(p + "extension_speed", self.extension_speed, 0.0, 2.0, unit="m/s")
+        in_range(p + "early_touchdown_height", self.early_touchdown_height, 0.0, 0.2, unit="m")
         if not isinstance(self.step_timing, bool):
             raise ConfigError(p + "step_timing", f"must be true or false, got {self.step_timing!r}")
         if self.step_timing and not self.adaptation:
             raise ConfigError(p + "step_timing", "needs gait.adaptation: true (step adjustment)")
-        lo = _in_range(p + "min_swing", self.min_swing, 0.0, 2.0, lo_open=True, unit="s")
-        _in_range(p + "max_swing_stretch", self.max_swing_stretch, 0.0, 1.0, unit="s")
-        _in_range(p + "timing_weight", self.timing_weight, 0.0, 10.0, unit="m/s")
+        lo = in_range(p + "min_swing", self.min_swing, 0.0, 2.0, lo_open=True, unit="s")
+        in_range(p + "max_swing_stretch", self.max_swing_stretch, 0.0, 1.0, unit="s")
+        in_range(p + "timing_weight", self.timing_weight, 0.0, 10.0, unit="m/s")
         if self.step_timing and lo > T - ds:
             raise ConfigError(
                 p + "min_swing",
@@ -291,25 +220,25 @@ class PostureConfig:
             "weights",
             "terrain_double_support_box",
         ):
-            setattr(self, name, _as_float_list(getattr(self, name)))
+            setattr(self, name, as_float_list(getattr(self, name)))
         self.validate()
 
     def validate(self, prefix: str = "posture") -> None:
         """Raise ConfigError naming the first invalid field; return None when all are valid."""
         p = f"{prefix}."
         for name in ("kp_com", "kd_com", "kp_att", "kd_att"):
-            _vector(p + name, getattr(self, name), 3, lo=0.0)
-        _vector(p + "weights", self.weights, 6, lo=0.0, lo_open=True)
-        _in_range(p + "eps", self.eps, 0.0, lo_open=True)
-        _in_range(p + "zmp_margin", self.zmp_margin, 0.0, 0.05, hi_open=True, unit="m")
-        _in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
-        _in_range(p + "friction_margin", self.friction_margin, 0.0, 1.0, lo_open=True)
-        _in_range(p + "push_yield", self.push_yield, 0.0, 1.0)
-        _in_range(
+            vector(p + name, getattr(self, name), 3, lo=0.0)
+        vector(p + "weights", self.weights, 6, lo=0.0, lo_open=True)
+        in_range(p + "eps", self.eps, 0.0, lo_open=True)
+        in_range(p + "zmp_margin", self.zmp_margin, 0.0, 0.05, hi_open=True, unit="m")
+        in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
+        in_range(p + "friction_margin", self.friction_margin, 0.0, 1.0, lo_open=True)
+        in_range(p + "push_yield", self.push_yield, 0.0, 1.0)
+        in_range(
             p + "terrain_zmp_margin", self.terrain_zmp_margin, 0.0, 0.05, hi_open=True, unit="m"
         )
         if self.terrain_double_support_box is not None:
-            _vector(p + "terrain_double_support_box", self.terrain_double_support_box, 2, lo=0.0,
+            vector(p + "terrain_double_support_box", self.terrain_double_support_box, 2, lo=0.0,
                     lo_open=True, unit="m")  # fmt: skip
 
     def contact_box(self, half_length: float, half_width: float, terrain_known: bool):
@@ -346,8 +275,8 @@ class ContactConfig:
     def validate(self, prefix: str = "contact") -> None:
         """Raise ConfigError naming the first invalid field; return None when all are valid."""
         p = f"{prefix}."
-        _in_range(p + "friction", self.friction, 0.0, 2.0, lo_open=True)
-        _in_range(p + "restitution", self.restitution, 0.0, 1.0)
+        in_range(p + "friction", self.friction, 0.0, 2.0, lo_open=True)
+        in_range(p + "restitution", self.restitution, 0.0, 1.0)
         if not isinstance(self.interior_point, bool):
             raise ConfigError(
                 p + "interior_point", f"must be true or false, got {self.interior_point!r}"
@@ -357,9 +286,9 @@ class ContactConfig:
 def check_steering(prefix: str, lateral_velocity, yaw_rate, T: float, max_step_yaw: float):
     """Raise ConfigError unless |lateral_velocity| <= MAX_LATERAL_VELOCITY and the yaw per
     step |yaw_rate| T <= max_step_yaw (fields named with prefix)."""
-    _in_range(prefix + "lateral_velocity", lateral_velocity, -MAX_LATERAL_VELOCITY,
+    in_range(prefix + "lateral_velocity", lateral_velocity, -MAX_LATERAL_VELOCITY,
               MAX_LATERAL_VELOCITY, unit="m/s")  # fmt: skip
-    w = _in_range(prefix + "yaw_rate", yaw_rate, unit="rad/s")
+    w = in_range(prefix + "yaw_rate", yaw_rate, unit="rad/s")
     if abs(w) * T > max_step_yaw + 1e-12:
         raise ConfigError(
             prefix + "yaw_rate",
@@ -393,14 +322,14 @@ class PushConfig:
     body: str = ""  # link name; "" = the base (torso)
 
     def __post_init__(self):
-        self.force = _as_float_list(self.force)
+        self.force = as_float_list(self.force)
 
     def validate(self, prefix: str = "pushes[0]") -> None:
         """Raise ConfigError naming the first invalid field; return None when all are valid."""
         p = f"{prefix}."
-        _in_range(p + "time", self.time, 0.0, unit="s")
-        _vector(p + "force", self.force, 3)
-        _in_range(p + "duration", self.duration, 0.0, lo_open=True, unit="s")
+        in_range(p + "time", self.time, 0.0, unit="s")
+        vector(p + "force", self.force, 3)
+        in_range(p + "duration", self.duration, 0.0, lo_open=True, unit="s")
         if not isinstance(self.body, str):
             raise ConfigError(p + "body", f"must be a link name, got {self.body!r}")
 
@@ -456,9 +385,9 @@ class WalkConfig:
         """Raise ConfigError naming the first invalid field; return None when all are valid."""
         if not isinstance(self.model, str) or not self.model.strip():
             raise ConfigError("model", f"must be a non-empty file name or path, got {self.model!r}")
-        _in_range("duration", self.duration, 0.0, lo_open=True, unit="s")
+        in_range("duration", self.duration, 0.0, lo_open=True, unit="s")
         try:
-            dt = _in_range("time_step", self.time_step, 0.0, MAX_TIME_STEP, lo_open=True, unit="s")
+            dt = in_range("time_step", self.time_step, 0.0, MAX_TIME_STEP, lo_open=True, unit="s")
         except ConfigError as err:
             raise ConfigError(
                 "time_step",
@@ -483,7 +412,7 @@ class WalkConfig:
                 f"control period control_ticks * time_step = {n * dt:g} s must be at most "
                 f"gait.step_period / 10 = {self.gait.step_period / 10.0:g} s",
             )
-        _choice("plant", self.plant, PLANTS)
+        choice("plant", self.plant, PLANTS)
         if not isinstance(self.meshcat, bool):
             raise ConfigError("meshcat", f"must be true or false, got {self.meshcat!r}")
         k = self.verify_every
@@ -533,14 +462,14 @@ class WalkConfig:
             name = f"commands[{i}]"
             if not isinstance(c, CommandConfig):
                 raise ConfigError(name, f"must be a CommandConfig, got {type(c).__name__}")
-            t = _in_range(name + ".t", c.t, 0.0, unit="s")
+            t = in_range(name + ".t", c.t, 0.0, unit="s")
             if t < last:
                 raise ConfigError(
                     name + ".t", f"{t:g} s is before the previous command ({last:g} s)"
                 )
             last = t
             if c.velocity is not None:
-                _in_range(name + ".velocity", c.velocity, 0.0, 0.6, unit="m/s")
+                in_range(name + ".velocity", c.velocity, 0.0, 0.6, unit="m/s")
                 if c.velocity * g.step_period > g.max_step_length:
                     raise ConfigError(
                         name + ".velocity",
