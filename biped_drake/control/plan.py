@@ -85,7 +85,6 @@ class StepClock:
         self.time_step = schedule.time_step
         self.step_ticks = schedule.step_ticks
         self.ds_ticks = schedule.ds_ticks
-        self.swing_ticks = schedule.step_ticks - schedule.ds_ticks
 
     def start(self, plan, tick: int) -> None:
         """plan <- a step starting at tick (PLAN_START) on the nominal timing."""

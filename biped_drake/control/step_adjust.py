@@ -43,6 +43,7 @@ from biped_drake.rotation import turn_xy
 __all__ = [
     "PUSHED_STEP",
     "StepLimits",
+    "answers_push",
     "adjusted_landing",
     "capture_point",
     "filtered_landing",
@@ -50,6 +51,12 @@ __all__ = [
 ]
 
 PUSHED_STEP = 0.01  # [m] a step whose landing point moved by more than this answers a push
+
+
+def answers_push(moved) -> bool:
+    """Return True when the step adjustment's move of a landing point, moved (2,) [m] in W,
+    answers a push (|moved| > PUSHED_STEP)."""
+    return float(np.hypot(moved[0], moved[1])) > PUSHED_STEP
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ from biped_drake.control.plan import (
 )
 from biped_drake.control.posture import PostureGains, posture_feedback, yield_to_step
 from biped_drake.control.reference import WalkingReference
-from biped_drake.control.step_adjust import PUSHED_STEP
+from biped_drake.control.step_adjust import answers_push
 from biped_drake.control.swing import (
     clearance_phase,
     clearance_swing,
@@ -238,8 +238,7 @@ class PostureController(_UpperLayer):
         v_c = dynamics.com_jacobian(robot.tree, kin) @ v
         p_ref, v_ref, a_ref = self.ref.posture_target(t1, plan)
         if self.push_yield > 0.0 and support != DOUBLE and plan[PLAN_STEP] >= 0:
-            moved = plan[PLAN_P_LAND][:2] - plan[PLAN_U]
-            if moved[0] * moved[0] + moved[1] * moved[1] > PUSHED_STEP * PUSHED_STEP:
+            if answers_push(plan[PLAN_P_LAND][:2] - plan[PLAN_U]):
                 heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's walk)
                 p_ref, v_ref = yield_to_step(p_ref, v_ref, p_c, v_c, heading, self.push_yield)
         R_ref, w_ref = self.ref.attitude(t1)

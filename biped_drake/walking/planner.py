@@ -45,9 +45,9 @@ from biped_drake.control.plan import (
 from biped_drake.control.reference import WalkingReference
 from biped_drake.control.steering import SteeredGait
 from biped_drake.control.step_adjust import (
-    PUSHED_STEP,
     StepLimits,
     adjusted_landing,
+    answers_push,
     capture_point,
     filtered_landing,
     landing_error,
@@ -129,7 +129,8 @@ class FootstepPlanner(LeafSystem):
             # touchdown has happened); the ticks it has been loaded in a row
             self._touched = self.DeclareDiscreteState(2)
             self._fz = {side: 6 * robot.feet.index(legs[side].foot) + 2 for side in legs}
-        if touchdown is not None or timing is not None:  # every tick: a step starts when due
+        self._clocked = touchdown is not None or timing is not None
+        if self._clocked:  # every tick: a step starts when due
             self.DeclarePeriodicDiscreteUpdateEvent(h, 0.0, self._on_tick_clock)
             return
         if ticks.binary_exact():  # only the ticks before step starts (exact event times)
@@ -232,8 +233,9 @@ class FootstepPlanner(LeafSystem):
         a_c[:2] = self.planner.omega**2 * (p_c[:2] - pivot)
         p_c = p_c + h * v_c + 0.5 * h * h * a_c
         v_c = v_c + h * a_c
-        late = n + 1 - self._clock.end(old)  # [ticks] after the planned end (< 0: early)
-        retimed = self._clock.end(old) != int(old[PLAN_START]) + self.schedule.step_ticks
+        end = self._clock.end(old)
+        late = n + 1 - end  # [ticks] after the planned end (< 0: early)
+        retimed = end != int(old[PLAN_START]) + self.schedule.step_ticks
         if contact and step > 0:
             # An early / late touchdown: the DIPM (Eq 38, a fixed step period) plans from
             # the COM state the ending step's pendulum had at the planned touchdown; from
@@ -267,7 +269,7 @@ class FootstepPlanner(LeafSystem):
         # heading frame of the step and its offset turned back to W.
         psi = self._gait_heading(step)
         w_hat = old[PLAN_W_HAT].reshape(2, 3).copy()
-        pushed = float(np.hypot(*adjusted)) > PUSHED_STEP
+        pushed = answers_push(adjusted)
         if step > 0 and self.disturbance_gain > 0.0 and not (pushed or retimed) and late == 0:
             x3_prev = old[PLAN_X3].reshape(2, 3)
             pred = self.planner.predict(x3_prev[:, 0], x3_prev[:, 1], x3_prev[:, 2], u_prev)
@@ -356,8 +358,7 @@ class FootstepPlanner(LeafSystem):
         n = int(round(context.get_time() / h))
         old = context.get_discrete_state(0).get_value()
         k = int(old[PLAN_STEP])
-        clocked = self.touchdown is not None or self.timing is not None
-        if k < 0 or (not clocked and ticks.step_start(n + 1)):
+        if k < 0 or (not self._clocked and ticks.step_start(n + 1)):
             return  # before walking, or the step decision's tick (`_update` acts)
         t = (n + 1) * h  # the landing point in force from tick n + 1 on
         end = clock.end(old)
