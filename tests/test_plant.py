@@ -724,3 +724,32 @@ def test_walk_step_certified_by_the_active_set(biped):
     for key in ("eq80", "eq81", "eq84"):
         assert res[key] <= 1e-8 * P * V, res  # the active set's tolerance (measured 5e-12)
     assert res["eq83"] <= 1e-8 * V, res
+
+
+def test_compiled_flat_step_equals_the_solver_path(biped):
+    """The compiled flat-ground step (`impulse_kernels.flat_step`: the uncontrollable impulse
+    with an external wrench, the shortcut, the active set, the Euler update in one call)
+    gives bitwise the states and impulses of the generic path (Slope(0): the same problem
+    through `contact.ImpulseSolver`), over steps that each of its exits takes."""
+    nx = biped.num_positions
+    x, v = _WALK_STATE[:nx], _WALK_STATE[nx:]
+    runs = {}
+    for terrain in (Flat(), Slope(0.0)):
+        plant = ImpulsePlant(biped, time_step=h, friction=0.8, terrain=terrain)
+        context = plant.CreateDefaultContext()
+        plant.set_state(context, x, v)
+        plant.GetInputPort("joint_torque").FixValue(context, _WALK_TORQUE)
+        plant.GetInputPort("external_force").FixValue(context, [0, 0, 1.0, 20.0, -15.0, 0])
+        sim = Simulator(plant, context)
+        states, impulses = [], []
+        for k in range(1, 301):
+            sim.AdvanceTo(k * h)
+            states.append(context.get_discrete_state(0).CopyToVector())
+            impulses.append(plant.GetOutputPort("contact_impulses").Eval(context).copy())
+        runs[type(terrain).__name__] = (np.array(states), np.array(impulses), plant.solver_stats())
+    (s_flat, i_flat, stats), (s_gen, i_gen, _) = runs["Flat"], runs["Slope"]
+    np.testing.assert_array_equal(s_flat, s_gen)
+    np.testing.assert_array_equal(i_flat, i_gen)
+    # the exits of the compiled step: the shortcut, the active set, the solver past it
+    assert stats["stick"] > 0 and stats["active_set"] > 0, stats
+    assert stats["interior_point"] + stats["clarabel"] > 0, stats

@@ -111,7 +111,7 @@ def test_solver_failure_is_a_stopped_result(tmp_path, monkeypatch):
     traceback in traceback.txt; exit status 1."""
     config = WalkConfig(duration=1.0, verify_every=0)
     wd = build_walking_diagram(config)
-    real = wd.plant._solver._after_setup  # every contact step's solve, any terrain
+    real = wd.plant._flat_step  # every contact step's solve on flat ground
     calls = {"n": 0}
 
     def failing(*args):
@@ -120,7 +120,7 @@ def test_solver_failure_is_a_stopped_result(tmp_path, monkeypatch):
             raise np.linalg.LinAlgError("Singular matrix (injected)")
         return real(*args)
 
-    monkeypatch.setattr(wd.plant._solver, "_after_setup", failing)
+    monkeypatch.setattr(wd.plant, "_flat_step", failing)
     result = diagram.run_walk(config, tmp_path / "r", wd=wd, figures=False)
     assert result.outcome == "stopped" and result.exit_status == 1
     assert "ImpulsePlant: contact solve failed" in result.reason

@@ -34,7 +34,7 @@ _REFINE = 3  # multiplier refinements of the penalty solution
 _RANK_TOL = 1e-10  # relative eigenvalue threshold of the least-squares pseudo-inverse
 _STICK_EPS = 1e-11  # regularization of the stick/separate solve, relative to max diag Q_1
 
-__all__ = ["TwistActiveSet"]
+__all__ = ["TwistActiveSet", "twist_active_set"]
 
 
 # ---------------------------------------------------------------------- stick or separate
@@ -478,9 +478,74 @@ def _active_set(
     return f, guesses, False
 
 
+@kernel
+def _link_slides(f, labels, n_g, mu_cone):  # pragma: no cover - compiled
+    """Return True if the all-stick f (m,3) leaves a cone and a link slides as a whole.
+
+    The first rule of `_certify`: a link whose points need more friction in total than
+    their total load allows (|sum f_t| > μ sum f_n) slides; the further guesses start there.
+    """
+    m = f.shape[0]
+    leaves = False
+    for i in range(m):
+        if f[i, 2] < 0.0 or math.hypot(f[i, 0], f[i, 1]) > mu_cone * f[i, 2]:
+            leaves = True
+            break
+    if not leaves:
+        return False
+    F = np.zeros((n_g, 3))
+    for i in range(m):
+        for a in range(3):
+            F[labels[i], a] += f[i, a]
+    for g in range(n_g):
+        if math.hypot(F[g, 0], F[g, 1]) > mu_cone * F[g, 2]:
+            return True
+    return False
+
+
+@kernel
+def twist_active_set(
+    Q, q, target, groups, p_W, R_WC, up, tol, mu, mu_cone, mu_dual, w_factor, max_guesses, out
+):  # pragma: no cover - compiled
+    """Return (certified, guesses): the active set on the twist form, in one call.
+
+    Q, q, target, R_WC, up, tol: the problem of `problem._setup` (d = 3); groups (m,) the
+    rigid group of each point and p_W (m,3) [m] its position; max_guesses: the most guesses
+    solved (1: the all-stick guess only). certified: out (3m,) holds the impulses. The
+    further guesses run only when the all-stick impulses leave a cone and some link slides
+    as a whole (`_link_slides`), where they pay off (docs/decisions.md "Contact solver").
+    (False, 0): the points do not pin every group (the caller's next method decides).
+    """
+    labels, n_g = _labels(groups)
+    m = labels.shape[0]
+    nw = 6 * n_g
+    G = np.zeros((3 * m, nw))
+    Lam = np.zeros((nw, nw))
+    V_free = np.zeros(nw)
+    f = np.zeros((m, 3))
+    w = np.zeros((m, 3))
+    status = _twist(
+        Q, q, target, labels, p_W, R_WC, up, tol, mu_cone, mu_dual, w_factor, G, Lam, V_free,
+        f, w,
+    )  # fmt: skip
+    if status == 0:
+        return False, 0
+    if status == 1:
+        out[:] = f.ravel()
+        return True, 1
+    if max_guesses == 1 or not _link_slides(f, labels, n_g, mu_cone):
+        return False, 1
+    f, k, ok = _active_set(
+        G, Lam, V_free, target, q, tol, labels, n_g, f, w, mu, mu_cone, mu_dual, max_guesses
+    )
+    if ok:
+        out[:] = f.ravel()
+    return ok, k
+
+
 # ---------------------------------------------------------------------- driver
 class TwistActiveSet:
-    """The active set on the twist form for one friction μ, with its work arrays.
+    """The active set on the twist form for one friction μ (`twist_active_set`).
 
     mu_cone, mu_dual, w_factor: the certificate's margins (`certify._margins`).
     """
@@ -488,58 +553,17 @@ class TwistActiveSet:
     def __init__(self, mu: float, mu_cone: float, mu_dual: float, w_factor: float):
         self.mu = mu
         self._cone = (mu_cone, mu_dual, w_factor)
-        self._workspaces: dict[tuple[int, int], tuple] = {}
 
     def solve(self, Q, q, target, groups, p_W, R_WC, up, tol, max_guesses: int):
         """Return (f (3m,), guesses) certified by the active set, or (None, guesses).
 
-        Q, q, target, R_WC, up, tol: the problem of `problem._setup` (d = 3); groups (m,)
-        the rigid group of each point and p_W (m,3) [m] its position; max_guesses: the most
-        guesses solved (1: the all-stick guess only). The further guesses run only when the
-        all-stick impulses leave a cone and some link slides as a whole (`_link_slides`),
-        where they pay off (docs/decisions.md "Contact solver"). (None, 0): the points do
-        not pin every group (the caller's next method decides).
+        The arguments are those of `twist_active_set`; (None, 0): the points do not pin
+        every group (the caller's next method decides).
         """
         mu_cone, mu_dual, w_factor = self._cone
-        labels, n_g = _labels(groups)
-        G, Lam, V_free, f, w = self._workspace(labels.shape[0], n_g)
-        status = _twist(
-            Q, q, target, labels, p_W, R_WC, up, tol, mu_cone, mu_dual, w_factor, G, Lam,
-            V_free, f, w,
+        f = np.empty(3 * groups.shape[0])
+        ok, k = twist_active_set(
+            Q, q, target, groups, p_W, R_WC, up, tol, self.mu, mu_cone, mu_dual, w_factor,
+            max_guesses, f,
         )  # fmt: skip
-        if status == 0:
-            return None, 0
-        if status == 1:
-            return f.ravel(), 1
-        if max_guesses == 1 or not _link_slides(f, labels, n_g, mu_cone):
-            return None, 1
-        f, k, ok = _active_set(
-            G, Lam, V_free, target, q, tol, labels, n_g, f, w, self.mu, mu_cone, mu_dual,
-            max_guesses,
-        )  # fmt: skip
-        return (f.ravel() if ok else None), k
-
-    def _workspace(self, m: int, n_g: int) -> tuple:
-        """Return the work arrays (G, Λ, V_free, f, w) for m points in n_g groups (made once)."""
-        key = (m, n_g)
-        ws = self._workspaces.get(key)
-        if ws is None:
-            nw = 6 * n_g
-            ws = self._workspaces[key] = (
-                np.zeros((3 * m, nw)), np.zeros((nw, nw)), np.zeros(nw), np.zeros((m, 3)),
-                np.zeros((m, 3)),
-            )  # fmt: skip
-        return ws
-
-
-def _link_slides(f, labels, n_g, mu_cone) -> bool:
-    """Return True if the all-stick f (m,3) leaves a cone and a link slides as a whole.
-
-    The first rule of `_certify`: a link whose points need more friction in total than
-    their total load allows (|sum f_t| > μ sum f_n) slides; the further guesses start there.
-    """
-    fn = f[:, 2]
-    if not ((fn < 0.0).any() or (np.hypot(f[:, 0], f[:, 1]) > mu_cone * fn).any()):
-        return False
-    F = [np.bincount(labels, f[:, j], minlength=n_g) for j in range(3)]
-    return bool((np.hypot(F[0], F[1]) > mu_cone * F[2]).any())
+        return (f if ok else None), k

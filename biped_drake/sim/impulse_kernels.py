@@ -1,7 +1,8 @@
 """The ImpulsePlant's compiled kernels: the Euler/Rodrigues position update, contact points,
-the flat-ground contact step (Eqs 65-84 up to the stick shortcut) and the foot wrenches.
+the flat-ground plant step (Eqs 45-49, 65-71 up to the active set: one compiled call for
+the common step) and the foot wrenches.
 
-Imports: math, numpy, biped_drake (_jit, contact.solver, model.dynamics).
+Imports: math, numpy, biped_drake (_jit, contact, model.dynamics, sim.divergence).
 """
 
 from __future__ import annotations
@@ -11,13 +12,16 @@ import math
 import numpy as np
 
 from biped_drake._jit import kernel
+from biped_drake.contact.active_set import twist_active_set
+from biped_drake.contact.problem import _finish
 from biped_drake.contact.solver import _setup_and_stick
 from biped_drake.model.dynamics import _point_jacobians_kernel
+from biped_drake.sim.divergence import first_excess
 
 __all__ = [
     "euler_positions",
     "flat_contact_points",
-    "flat_contact_step",
+    "flat_step",
     "foot_wrenches",
     "link_points",
     "record_contact",
@@ -85,42 +89,51 @@ def flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, activ
     return n
 
 
-@kernel
-def flat_contact_step(
-    H,
-    v,
-    dfb,
-    R_WL,
-    p_WL,
-    mask,
-    S,
-    links,
-    p_L,
-    radius,
-    height,
-    slop,
-    beta_h,
-    restitution,
-    d,
-    tolerance,
-    mu_cone,
-    mu_dual,
-    shortcut,
-    p_WC,
-    phi,
-    active,
-    v_plus,
-):  # pragma: no cover - compiled
-    """The flat-ground contact step up to the stick/separate shortcut, in one call.
+# The flat_step kernel's parameters, packed in arrays (one argument each, not fourteen).
+P_H, P_HEIGHT, P_SLOP, P_BETA_H, P_RESTITUTION, P_TOLERANCE = 0, 1, 2, 3, 4, 5
+P_MU, P_MU_CONE, P_MU_DUAL, P_W_FACTOR, P_MAX_LINEAR, P_MAX_ANGULAR = 6, 7, 8, 9, 10, 11
+I_DIM, I_SHORTCUT, I_ACTIVE_SET, I_MAX_ACTIVE_SET, I_EXTRA = 0, 1, 2, 3, 4
+NO_CONTACT, STICK, ACTIVE_SET, UNCERTIFIED, NOT_SPD, DIVERGED = 2, 1, 3, 0, -1, -2
 
-    `flat_contact_points`, then for the n active points their Jacobians
-    (`dynamics.point_jacobians`), the penetration bias (`contact.penetration_bias`) and
-    `contact.solver._setup_and_stick` on a fresh workspace (normals +z). Returns (status,
-    n, tol, J, bias, ws, f_C): status 2 no active point (nothing else computed), else that
-    of `_setup_and_stick` (1: v_plus (nv,) and f_C (n,3) [N s] hold the certified step).
+
+@kernel
+def flat_step(
+    s, tau, extra, H, b, damping, R_WL, p_WL, mask, S, links, p_L, radius, params, iparams,
+    p_WC, phi, active, dfb, v_plus, info, out,
+):  # fmt: skip  # pragma: no cover - compiled
+    """The ImpulsePlant's step on flat ground (Eqs 45-49, 62, 65-71), in one call.
+
+    s = [x; v] the state, tau (N,) [N m] the joint torques, extra (nv,) J^T [n; f] of the
+    external wrench (read when iparams[I_EXTRA]), H, b the dynamics at s; params and
+    iparams: the step's constants (the P_ and I_ indices). The uncontrollable impulse dfb
+    (Eq 66 with Eq 62's damping), then `flat_contact_points`, the points' Jacobians and
+    penetration bias, `contact.solver._setup_and_stick` and, when that does not certify
+    the step, `contact.active_set.twist_active_set` (each point's link its rigid group).
+
+    Returns (status, excess, n): dfb (nv,) [N s] and p_WC, phi, active[:n] (the n active
+    points) are filled. status STICK or ACTIVE_SET: certified, v_plus = v(t+h); then, unless
+    excess >= 0 (the first speed of v(t+h) beyond its bound, `divergence.first_excess`),
+    out = [x(t+h); v(t+h)] (Eqs 45-49, `euler_positions`) and info = the contact results
+    (`record_contact`). NO_CONTACT (no active point: the caller solves Eq 48), UNCERTIFIED
+    (the caller's solver goes on past the active set) and NOT_SPD (Cholesky failed): out and
+    info untouched. Only scalars are returned: boxing the problem's arrays for the few
+    uncertified steps cost every step more than setting it up again on those.
     """
-    n = flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, active)
+    h = params[P_H]
     nv = H.shape[0]
+    nx = s.shape[0] - nv
+    N = tau.shape[0]
+    x = s[:nx]
+    v = s[nx:]
+    for i in range(nv):
+        dfb[i] = -h * b[i]  # Eq 66: h (u - b) with u = [0; tau - D omega] (Eq 62: damping)
+    for j in range(N):
+        dfb[6 + j] += h * (tau[j] - damping[j] * v[6 + j])
+    if iparams[I_EXTRA]:
+        for i in range(nv):
+            dfb[i] += h * extra[i]
+    d = iparams[I_DIM]
+    n = flat_contact_points(R_WL, p_WL, links, p_L, radius, params[P_HEIGHT], p_WC, phi, active)
     r = d * n
     ws = (
         np.zeros((nv, nv)),
@@ -136,39 +149,48 @@ def flat_contact_step(
     f_C = np.empty((n, 3))
     bias = np.empty(n)
     if n == 0:
-        return 2, n, 0.0, np.zeros((0, 3, nv)), bias, ws, f_C
+        return NO_CONTACT, -1, n
     idx = active[:n]
     points = np.empty((n, 3))
     on = np.empty(n, dtype=np.int64)
     n_W = np.zeros((n, 3))
+    beta_h = params[P_BETA_H]
     for i in range(n):
         j = idx[i]
         on[i] = links[j]
         for a in range(3):
             points[i, a] = p_WC[j, a]
         n_W[i, 2] = 1.0
-        bias[i] = (-slop - phi[j]) * beta_h  # contact.penetration_bias
+        bias[i] = (-params[P_SLOP] - phi[j]) * beta_h  # contact.penetration_bias
     J = _point_jacobians_kernel(mask, S, on, points)
     f_W = np.empty((n, 3))
     status, _, tol = _setup_and_stick(
-        H,
-        J,
-        n_W,
-        v,
-        dfb,
-        bias,
-        restitution,
-        d,
-        tolerance,
-        mu_cone,
-        mu_dual,
-        shortcut,
-        ws,
-        v_plus,
-        f_C,
-        f_W,
-    )
-    return status, n, tol, J, bias, ws, f_C
+        H, J, n_W, v, dfb, bias, params[P_RESTITUTION], d, params[P_TOLERANCE],
+        params[P_MU_CONE], params[P_MU_DUAL], iparams[I_SHORTCUT] != 0, ws, v_plus, f_C, f_W,
+    )  # fmt: skip
+    if status < 0:
+        return NOT_SPD, -1, n
+    guesses = 0
+    if status == 0 and iparams[I_ACTIVE_SET] and d == 3:
+        f = np.empty(r)
+        ok, guesses = twist_active_set(
+            ws[5], ws[4], ws[6], on, points, ws[7], True, tol, params[P_MU],
+            params[P_MU_CONE], params[P_MU_DUAL], params[P_W_FACTOR], iparams[I_MAX_ACTIVE_SET],
+            f,
+        )  # fmt: skip
+        if not ok:
+            return UNCERTIFIED, -1, n
+        _finish(ws[0], ws[1], ws[3], f, ws[7], True, d, v_plus, f_C, f_C)  # Eq 66
+        status = ACTIVE_SET
+    elif status == 0:
+        return UNCERTIFIED, -1, n
+    excess = first_excess(v_plus, params[P_MAX_LINEAR], params[P_MAX_ANGULAR])
+    if excess < 0:
+        record_contact(info, idx, f_C, p_WC)  # flat: the local frames are W
+        euler_positions(x, v, h, out)  # Eqs 45-47, 49
+        for i in range(nv):
+            out[nx + i] = v_plus[i]
+    return status, excess, n
 
 
 @kernel

@@ -207,6 +207,26 @@ class ImpulsePlant(LeafSystem):
         self._slop = self.slop
         self._beta_h = self.stabilization / self.time_step
         self._zero_tau = np.zeros(N)
+        self._zero_v = np.zeros(nv)
+        self._dfb = np.empty(nv)  # the compiled step's outputs (overwritten each step)
+        self._v_next = np.empty(nv)
+        # the compiled flat-ground step's constants (impulse_kernels.flat_step)
+        k, solver = impulse_kernels, self._solver
+        self._params = np.zeros(12)
+        for i, value in (
+            (k.P_H, self.time_step), (k.P_HEIGHT, self._height), (k.P_SLOP, self._slop),
+            (k.P_BETA_H, self._beta_h), (k.P_RESTITUTION, solver.restitution),
+            (k.P_TOLERANCE, solver.tolerance), (k.P_MU, solver.friction),
+            (k.P_MU_CONE, solver._mu_cone), (k.P_MU_DUAL, solver._mu_dual),
+            (k.P_W_FACTOR, solver._w_factor), (k.P_MAX_LINEAR, self.max_linear_speed),
+            (k.P_MAX_ANGULAR, self.max_angular_speed),
+        ):  # fmt: skip
+            self._params[i] = value
+        self._iparams = np.zeros(5, dtype=np.int64)
+        self._iparams[k.I_DIM] = solver._dim
+        self._iparams[k.I_SHORTCUT] = solver.shortcut
+        self._iparams[k.I_ACTIVE_SET] = solver.active_set
+        self._iparams[k.I_MAX_ACTIVE_SET] = solver.max_active_set
         # Discrete state group 1, the last step's contact results: impulses (3 mc) [N s],
         # active flags (mc), candidate contact points (3 mc) [m] and sole centers (3 nf) [m]
         # in W (the centers only when they are not an affine combination of the points,
@@ -349,15 +369,24 @@ class ImpulsePlant(LeafSystem):
         tau, F = self._inputs(context)
         # memoized: a controller reading the same state computed them
         kin, H, b = self.robot.dynamics_terms(x, v, self.gravity)
-        dfb = -h * b  # Eq 66: h (u - b) with u = [0; tau - D omega] (Eq 62: viscous damping)
-        dfb[6:] += h * (tau - self._damping * v[6:])
+        extra = self._zero_v
         if F is not None:  # an external wrench [n; f] about the body origin: u += J^T [n; f]
             link = self._external_link
             sole_jacobian_into(kin.S, kin.mask[link], kin.p_WL[link], self._J_ext)
-            dfb += h * (self._J_ext.T @ F)
+            extra = self._J_ext.T @ F
         info = discrete_state.get_mutable_vector(self._info_index).get_mutable_value()
+        out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         try:
-            v_next = self._velocity_step(kin, H, v, dfb, info)
+            if self._mc and self._flat:
+                v_next = self._flat_step(kin, H, b, s, tau, F is not None, extra, info, out)
+                if v_next is None:  # certified, checked and written by the compiled step
+                    return
+            else:
+                dfb = -h * b  # Eq 66: h (u - b), u = [0; tau - D omega] (Eq 62: damping)
+                dfb[6:] += h * (tau - self._damping * v[6:])
+                if F is not None:
+                    dfb += h * extra
+                v_next = self._velocity_step(kin, H, v, dfb, info)
         except (RuntimeError, ValueError, np.linalg.LinAlgError) as err:
             # H (or the links' Delassus operator) not positive definite, or a solver failure:
             # at speeds or torques out of range the state has diverged, else the solve failed
@@ -374,17 +403,12 @@ class ImpulsePlant(LeafSystem):
         i = first_excess(v_next, self.max_linear_speed, self.max_angular_speed)
         if i >= 0:
             self._diverged(context.get_time() + h, v_next, i, tau)
-        out = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
-        impulse_kernels.euler_positions(
-            x, v, h, out
-        )  # Eqs 45-47, 49 (Rodrigues, orthonormalized A_B)
+        impulse_kernels.euler_positions(x, v, h, out)  # Eqs 45-47, 49 (Rodrigues, orthonormal)
         out[nx:] = v_next
 
     def _velocity_step(self, kin, H, v, dfb, info) -> np.ndarray:
-        """Return v(t+h): the impulse problem's v_+ (Eqs 66-71) or, without contact, Eq 48;
-        write the step's contact results into info."""
-        if self._mc and self._flat:
-            return self._flat_velocity_step(kin, H, v, dfb, info)
+        """Return v(t+h) on any terrain: the impulse problem's v_+ (Eqs 66-71) or, without
+        contact, Eq 48; write the step's contact results into info."""
         info[:] = 0.0
         idx = ()
         if self._mc:
@@ -402,31 +426,39 @@ class ImpulsePlant(LeafSystem):
         self._record_centers(kin, info)
         return v_next
 
-    def _flat_velocity_step(self, kin, H, v, dfb, info) -> np.ndarray:
-        """`_velocity_step` on flat ground: phi = z - r - height, n = +z; one compiled call
-        up to the stick/separate shortcut (`impulse_kernels.flat_contact_step`), the
-        solver's further methods (`contact.ImpulseSolver`) only when it does not certify the
-        step."""
-        solver = self._solver
-        v_next = np.empty(self._nv)
-        status, n, tol, J, bias, ws, f_C = impulse_kernels.flat_contact_step(
-            H, v, dfb, kin.R_WL, kin.p_WL, kin.mask, kin.S, self._links, self._p_L3,
-            self._radius, self._height, self._slop, self._beta_h, solver.restitution,
-            solver._dim, solver.tolerance, solver._mu_cone, solver._mu_dual, solver.shortcut,
-            self._p_WC, self._phi, self._active, v_next,
+    def _flat_step(self, kin, H, b, s, tau, pushed, extra, info, out) -> np.ndarray | None:
+        """The step on flat ground: one compiled call (`impulse_kernels.flat_step`) up to the
+        active set, which writes out and info when it certifies the step (then None); else
+        return v(t+h) from Eq 48 (no contact) or from the solver's further methods
+        (`contact.ImpulseSolver`: the compiled interior point, then Clarabel)."""
+        iparams = self._iparams
+        iparams[impulse_kernels.I_EXTRA] = pushed
+        dfb, v_next = self._dfb, self._v_next
+        status, excess, n = impulse_kernels.flat_step(
+            s, tau, extra, H, b, self._damping, kin.R_WL, kin.p_WL, kin.mask, kin.S,
+            self._links, self._p_L3, self._radius, self._params, iparams, self._p_WC,
+            self._phi, self._active, dfb, v_next, info, out,
         )  # fmt: skip
-        if status == 2:
+        v = s[self._nx :]
+        if status == impulse_kernels.NO_CONTACT:
             info[:] = 0.0
             return v + np.linalg.solve(H, dfb)  # Eq 48 without contact
-        if status < 0:
+        if status == impulse_kernels.NOT_SPD:
             raise ValueError("H must be symmetric positive definite (Cholesky failed)")
-        idx = self._active[:n]
-        groups = self._links.take(idx)  # each link is a rigid group (contact.ImpulseSolver)
-        p = self._p_WC.take(idx, axis=0) if status != 1 else None
-        solver._after_setup(status, True, tol, ws, groups, p, v_next, f_C, f_C)
-        impulse_kernels.record_contact(info, idx, f_C, self._p_WC)  # flat: the local frames are W
-        self._record_centers(kin, info)
-        return v_next
+        if status == impulse_kernels.UNCERTIFIED:  # the same problem, the solver's way on
+            idx = self._active[:n].copy()
+            f_W, v_next = self._contact(kin, H, v, dfb, idx, self._phi, None, self._p_WC)
+            impulse_kernels.record_contact(info, idx, f_W, self._p_WC)  # flat: frames are W
+            excess = -1
+        elif status == impulse_kernels.STICK:
+            self._solver.num_stick += 1
+        else:
+            self._solver.num_active_set += 1
+        if self._center_weights is None:
+            self._record_centers(kin, info)
+        if excess >= 0 or status == impulse_kernels.UNCERTIFIED:
+            return v_next.copy()  # checked (and written) by the caller
+        return None
 
     def _record_centers(self, kin, info) -> None:
         """Write the feet's sole centers (W) into info when the points do not give them."""
