@@ -13,6 +13,7 @@ import numpy as np
 
 from biped_drake._jit import kernel
 from biped_drake.contact.active_set import twist_active_set
+from biped_drake.contact.interior_point import _IPM_EXTRA, _interior_point
 from biped_drake.contact.problem import _finish
 from biped_drake.contact.solver import _setup_and_stick
 from biped_drake.model.dynamics import _point_jacobians_kernel
@@ -93,7 +94,8 @@ def flat_contact_points(R_WL, p_WL, links, p_L, radius, height, p_WC, phi, activ
 P_H, P_HEIGHT, P_SLOP, P_BETA_H, P_RESTITUTION, P_TOLERANCE = 0, 1, 2, 3, 4, 5
 P_MU, P_MU_CONE, P_MU_DUAL, P_W_FACTOR, P_MAX_LINEAR, P_MAX_ANGULAR = 6, 7, 8, 9, 10, 11
 I_DIM, I_SHORTCUT, I_ACTIVE_SET, I_MAX_ACTIVE_SET, I_EXTRA = 0, 1, 2, 3, 4
-NO_CONTACT, STICK, ACTIVE_SET, UNCERTIFIED, NOT_SPD, DIVERGED = 2, 1, 3, 0, -1, -2
+I_INTERIOR_POINT, I_MAX_INTERIOR_POINT = 5, 6
+NO_CONTACT, STICK, ACTIVE_SET, INTERIOR_POINT, UNCERTIFIED, NOT_SPD = 2, 1, 3, 4, 0, -1
 
 
 @kernel
@@ -108,14 +110,16 @@ def flat_step(
     iparams: the step's constants (the P_ and I_ indices). The uncontrollable impulse dfb
     (Eq 66 with Eq 62's damping), then `flat_contact_points`, the points' Jacobians and
     penetration bias, `contact.solver._setup_and_stick` and, when that does not certify
-    the step, `contact.active_set.twist_active_set` (each point's link its rigid group).
+    the step, `contact.active_set.twist_active_set` (each point's link its rigid group),
+    then the compiled interior point (`contact.interior_point`), in `ImpulseSolver`'s order.
 
     Returns (status, excess, n): dfb (nv,) [N s] and p_WC, phi, active[:n] (the n active
-    points) are filled. status STICK or ACTIVE_SET: certified, v_plus = v(t+h); then, unless
+    points) are filled. status STICK, ACTIVE_SET or INTERIOR_POINT: certified, v_plus =
+    v(t+h); then, unless
     excess >= 0 (the first speed of v(t+h) beyond its bound, `divergence.first_excess`),
     out = [x(t+h); v(t+h)] (Eqs 45-49, `euler_positions`) and info = the contact results
     (`record_contact`). NO_CONTACT (no active point: the caller solves Eq 48), UNCERTIFIED
-    (the caller's solver goes on past the active set) and NOT_SPD (Cholesky failed): out and
+    (the caller's solver goes on to Clarabel) and NOT_SPD (Cholesky failed): out and
     info untouched. Only scalars are returned: boxing the problem's arrays for the few
     uncertified steps cost every step more than setting it up again on those.
     """
@@ -170,18 +174,23 @@ def flat_step(
     )  # fmt: skip
     if status < 0:
         return NOT_SPD, -1, n
-    guesses = 0
-    if status == 0 and iparams[I_ACTIVE_SET] and d == 3:
+    if status == 0 and iparams[I_ACTIVE_SET] and d == 3:  # contact.ImpulseSolver's order
         f = np.empty(r)
-        ok, guesses = twist_active_set(
+        ok, _ = twist_active_set(
             ws[5], ws[4], ws[6], on, points, ws[7], True, tol, params[P_MU],
             params[P_MU_CONE], params[P_MU_DUAL], params[P_W_FACTOR], iparams[I_MAX_ACTIVE_SET],
             f,
         )  # fmt: skip
+        status = ACTIVE_SET
+        if not ok and iparams[I_INTERIOR_POINT]:
+            f, _, ok = _interior_point(
+                ws[5], ws[4], params[P_MU], tol, params[P_MU_CONE], params[P_MU_DUAL],
+                params[P_W_FACTOR], iparams[I_MAX_INTERIOR_POINT], _IPM_EXTRA,
+            )  # fmt: skip
+            status = INTERIOR_POINT
         if not ok:
             return UNCERTIFIED, -1, n
         _finish(ws[0], ws[1], ws[3], f, ws[7], True, d, v_plus, f_C, f_C)  # Eq 66
-        status = ACTIVE_SET
     elif status == 0:
         return UNCERTIFIED, -1, n
     excess = first_excess(v_plus, params[P_MAX_LINEAR], params[P_MAX_ANGULAR])

@@ -222,7 +222,9 @@ class ImpulsePlant(LeafSystem):
             (k.P_MAX_ANGULAR, self.max_angular_speed),
         ):  # fmt: skip
             self._params[i] = value
-        self._iparams = np.zeros(5, dtype=np.int64)
+        self._iparams = np.zeros(7, dtype=np.int64)
+        self._iparams[k.I_INTERIOR_POINT] = solver.interior_point
+        self._iparams[k.I_MAX_INTERIOR_POINT] = solver.max_interior_point
         self._iparams[k.I_DIM] = solver._dim
         self._iparams[k.I_SHORTCUT] = solver.shortcut
         self._iparams[k.I_ACTIVE_SET] = solver.active_set
@@ -428,9 +430,9 @@ class ImpulsePlant(LeafSystem):
 
     def _flat_step(self, kin, H, b, s, tau, pushed, extra, info, out) -> np.ndarray | None:
         """The step on flat ground: one compiled call (`impulse_kernels.flat_step`) up to the
-        active set, which writes out and info when it certifies the step (then None); else
-        return v(t+h) from Eq 48 (no contact) or from the solver's further methods
-        (`contact.ImpulseSolver`: the compiled interior point, then Clarabel)."""
+        compiled interior point, which writes out and info when it certifies the step (then
+        None); else return v(t+h) from Eq 48 (no contact) or from the solver's last method
+        (`contact.ImpulseSolver`: Clarabel)."""
         iparams = self._iparams
         iparams[impulse_kernels.I_EXTRA] = pushed
         dfb, v_next = self._dfb, self._v_next
@@ -445,15 +447,17 @@ class ImpulsePlant(LeafSystem):
             return v + np.linalg.solve(H, dfb)  # Eq 48 without contact
         if status == impulse_kernels.NOT_SPD:
             raise ValueError("H must be symmetric positive definite (Cholesky failed)")
-        if status == impulse_kernels.UNCERTIFIED:  # the same problem, the solver's way on
+        if status == impulse_kernels.UNCERTIFIED:  # the same problem, on to Clarabel
             idx = self._active[:n].copy()
             f_W, v_next = self._contact(kin, H, v, dfb, idx, self._phi, None, self._p_WC)
             impulse_kernels.record_contact(info, idx, f_W, self._p_WC)  # flat: frames are W
             excess = -1
         elif status == impulse_kernels.STICK:
             self._solver.num_stick += 1
-        else:
+        elif status == impulse_kernels.ACTIVE_SET:
             self._solver.num_active_set += 1
+        else:
+            self._solver.num_interior_point += 1
         if self._center_weights is None:
             self._record_centers(kin, info)
         if excess >= 0 or status == impulse_kernels.UNCERTIFIED:
