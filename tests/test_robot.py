@@ -433,3 +433,22 @@ def test_body_clearance_matches_brute_force_over_the_probe_shapes(robot):
         clearance, link = robot.body_clearance(kin)
         assert abs(clearance - lowest[j]) < 1e-7
         assert link == robot.link_names[robot.probe_links[j]]
+
+
+def test_fall_signals_equal_their_parts(robot):
+    """RobotModel.fall_signals (one compiled call on flat ground) equals, bitwise, its parts:
+    report.tilt_deg, the COM height above the ground (`com`), `body_clearance` and its link,
+    `foot_penetration`; on flat ground at two heights and on a slope (the terrain's path)."""
+    from biped_drake.model.terrain import Flat, Slope
+    from biped_drake.report import tilt_deg
+
+    for terrain in (None, Flat(0.03), Slope(0.1)):
+        for x, _, _ in states(robot, seed=5):
+            kin = robot.kinematics(x)
+            tilt, height, clearance, link, feet = robot.fall_signals(x, kin, terrain)
+            com = robot.com(x, kin)
+            ground = 0.0 if terrain is None else float(terrain.height(com[:2]))
+            assert tilt == float(tilt_deg(x))
+            assert height == com[2] - ground
+            assert (clearance, link) == robot.body_clearance(kin, terrain)
+            assert feet == robot.foot_penetration(kin)

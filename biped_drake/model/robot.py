@@ -25,6 +25,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from biped_drake._jit import kernel
 from biped_drake.model import collide, dynamics
 from biped_drake.model.dynamics import GRAVITY_W, Kinematics
+from biped_drake.model.terrain.base import Flat
 from biped_drake.model.tree import tree_from_plant
 from biped_drake.rotation import quaternion_from_rotation, rotation_from_quaternion
 
@@ -99,6 +100,37 @@ def _lowest_probe_points(R_WL, p_WL, links, p_L, axis_L, radius, p_W, r_eff):
         p_W[j, 0] = c[0] - s * u0
         p_W[j, 1] = c[1] - s * u1
         p_W[j, 2] = c[2] - s * u2
+
+
+@kernel
+def _flat_fall_signals(
+    x, mass, total_mass, R_WL, p_WL, p_WCm, probe_links, probe_p_L, probe_axis_L,
+    probe_radius, p_W, r_eff, pair_links, pair_R_LS, pair_center, pair_half, height,
+):  # fmt: skip  # pragma: no cover - compiled
+    """Return (tilt [deg], COM height [m], clearance [m], its probe index or -1, the feet's
+    penetration [m] or -1 with fewer than two feet) over flat ground of the given height
+    [m], in one call: `report.tilt_deg`, `dynamics.center_of_mass`, `body_clearance`,
+    `foot_penetration`."""
+    tilt = math.degrees(math.acos(min(max(x[11], -1.0), 1.0)))  # A_B (2, 2) at x[3 + 8]
+    com = dynamics._com_kernel(mass, total_mass, p_WCm)
+    clearance, j = math.inf, -1
+    if probe_links.shape[0]:
+        _lowest_probe_points(
+            R_WL, p_WL, probe_links, probe_p_L, probe_axis_L, probe_radius, p_W, r_eff
+        )
+        for i in range(probe_links.shape[0]):
+            gap = (p_W[i, 2] - height) - r_eff[i]
+            if gap != gap:  # nan: np.argmin's choice
+                clearance, j = gap, i
+                break
+            if j < 0 or gap < clearance:
+                clearance, j = gap, i
+    feet = -1.0
+    if pair_links.shape[0] == 2:
+        feet = collide.sole_boxes_penetration(
+            R_WL, p_WL, pair_links, pair_R_LS, pair_center, pair_half
+        )
+    return tilt, com[2] - height, clearance, j, feet
 
 
 def _freeze(*arrays) -> None:
@@ -494,6 +526,31 @@ class RobotModel:
         gap = phi - radius
         j = int(np.argmin(gap))
         return float(gap[j]), self.link_names[self.probe_links[j]]
+
+    def fall_signals(
+        self, x, kin: Kinematics, terrain=None
+    ) -> tuple[float, float, float, str, float]:
+        """Return (tilt [deg], COM height above the ground below it [m], clearance [m] and
+        its link name (`body_clearance`), the feet's penetration [m] (`foot_penetration`)).
+
+        terrain: a `biped_drake.model.terrain.Terrain` (None: flat ground z = 0). On flat
+        ground one compiled call; elsewhere the terrain's heights and distances.
+        """
+        if terrain is None or type(terrain) is Flat:
+            height = 0.0 if terrain is None else float(terrain.height0)
+            p, radius = self._probe_work
+            tilt, com_height, clearance, j, feet = _flat_fall_signals(
+                x, self.tree.mass, self.tree._total_mass, kin.R_WL, kin.p_WL, kin.p_WCm,
+                self.probe_links, self.probe_p_L, self.probe_axis_L, self.probe_radius, p,
+                radius, *self._foot_pair, height,
+            )  # fmt: skip
+            link = self.link_names[self.probe_links[j]] if j >= 0 else ""
+            return tilt, com_height, clearance, link, max(feet, 0.0)
+        com = self.com(x, kin)
+        clearance, link = self.body_clearance(kin, terrain)
+        height = float(com[2] - terrain.height(com[:2]))
+        tilt = float(math.degrees(math.acos(min(max(float(x[11]), -1.0), 1.0))))
+        return tilt, height, clearance, link, self.foot_penetration(kin)
 
     def foot_penetration(self, kin: Kinematics) -> float:
         """Return the penetration depth [m] of the first two feet's collision boxes (0.0:

@@ -19,7 +19,7 @@ import math
 
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from biped_drake.report import fall_mask, fall_reason, tilt_deg
+from biped_drake.report import fall_mask, fall_reason
 
 __all__ = ["FallMonitor"]
 
@@ -53,17 +53,11 @@ class FallMonitor(LeafSystem):
         )
         self.DeclarePeriodicPublishEvent(period, 0.0, self._check)
 
-    def _ground(self, p_xy) -> float:
-        return 0.0 if self.terrain is None else float(self.terrain.height(p_xy))
-
     def signals(self, x) -> tuple[float, float, float, str, float]:
         """Return (tilt [deg], COM height above ground [m], clearance [m], its link name,
-        the feet's penetration [m])."""
+        the feet's penetration [m]) (`RobotModel.fall_signals`)."""
         kin = self.robot.kinematics(x)  # memoized: the controllers read the same state
-        com = self.robot.com(x, kin)
-        clearance, link = self.robot.body_clearance(kin, self.terrain)
-        height = float(com[2] - self._ground(com[:2]))
-        return float(tilt_deg(x)), height, clearance, link, self.robot.foot_penetration(kin)
+        return self.robot.fall_signals(x, kin, self.terrain)
 
     def _calc_signals(self, context, output) -> None:
         x = self.state_port.Eval(context)[: self._nx]
