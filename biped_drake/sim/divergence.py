@@ -10,6 +10,8 @@ Imports: numpy, biped_drake._jit.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from biped_drake._jit import kernel
@@ -44,6 +46,15 @@ def first_excess(v, max_linear, max_angular):  # pragma: no cover - compiled
         if not abs(v[i]) <= bound:  # also true for nan
             return i
     return -1
+
+
+@kernel
+def all_finite(a) -> bool:  # pragma: no cover - compiled
+    """Return True if every entry of the vector a is finite (no nan, no inf)."""
+    for i in range(a.shape[0]):
+        if not math.isfinite(a[i]):
+            return False
+    return True
 
 
 def torque_excess(tau, effort, names=None, factor: float = 10.0) -> str | None:

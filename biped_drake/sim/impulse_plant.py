@@ -62,6 +62,7 @@ from biped_drake.sim.divergence import (
     MAX_ANGULAR_SPEED,
     MAX_LINEAR_SPEED,
     SimulationDiverged,
+    all_finite,
     first_excess,
     likely_cause,
     torque_excess,
@@ -339,7 +340,7 @@ class ImpulsePlant(LeafSystem):
         tau, F = self._zero_tau, None
         if self._N and self._torque_port.HasValue(context):
             tau = self._torque_port.Eval(context)
-            if not math.isfinite(float(tau.sum())) and not np.isfinite(tau).all():
+            if not all_finite(tau):
                 names = [self.robot.joint_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
                 raise ValueError(
                     f"ImpulsePlant: non-finite joint_torque at t = {context.get_time():.9g} s "
@@ -347,7 +348,7 @@ class ImpulsePlant(LeafSystem):
                 )
         if self._external_port.HasValue(context):
             F = self._external_port.Eval(context)
-            if not np.isfinite(F).all():
+            if not all_finite(F):
                 raise ValueError(
                     f"ImpulsePlant: non-finite external_force at t = {context.get_time():.9g} s"
                 )
@@ -360,7 +361,7 @@ class ImpulsePlant(LeafSystem):
         h = self.time_step
         nx = self._nx
         s = context.get_discrete_state(self._state_index).get_value()
-        if not math.isfinite(float(s.sum())) and not np.isfinite(s).all():
+        if not all_finite(s):
             bad = np.nonzero(~np.isfinite(s))[0].tolist()
             raise ValueError(
                 f"ImpulsePlant: non-finite state at t = {context.get_time():.9g} s "
