@@ -7,7 +7,9 @@ from drake_reference import DrakeReference
 
 from biped_drake.control.whole_body import (
     WholeBodyForceControl,
+    clip_effort,
     point_bias_acceleration,
+    servo_acceleration,
     spatial_velocities_and_bias,
 )
 from biped_drake.gait import DOUBLE, LEFT, RIGHT
@@ -141,6 +143,32 @@ def test_torque_phase_equals_torque(robot, legs):
         wbc.torque(x, v, {RIGHT: W[:6]}, qdd[:19])
     with pytest.raises(ValueError, match="wrench"):
         wbc.torque_phase(x, v, DOUBLE, W[:6], qdd)
+
+
+def test_servo_torque_is_servo_then_torque_then_clip(robot, legs):
+    """servo_torque (one compiled call) equals servo_acceleration, torque_phase and
+    clip_effort in turn, bitwise, with and without clipping; a non-square support system
+    takes the least-squares path there too."""
+    rng = np.random.default_rng(16)
+    N = robot.num_joints
+    full = legs[RIGHT]
+    short = {RIGHT: Leg(RIGHT, full.foot, full.joints[:5], full.cols[:5]), LEFT: legs[LEFT]}
+    for leg_set in (legs, short):
+        wbc = WholeBodyForceControl(robot, leg_set)
+        for _ in range(5):
+            x, v = random_state(robot, rng)
+            W = rng.normal(size=12) * 50
+            ref = np.r_[rng.normal(size=3 * N), 0.01]
+            t, kp, kd = 0.013, 2500.0, 100.0
+            for code in (DOUBLE, RIGHT, LEFT):
+                for effort in (np.full(N, np.inf), np.full(N, 5.0)):
+                    qdd = np.empty(N)
+                    servo_acceleration(ref, x[12:], v[6:], t, kp, kd, qdd)
+                    expected = wbc.torque_phase(x, v, code, W, qdd)
+                    clipped = clip_effort(expected, effort)
+                    tau, hit = wbc.servo_torque(x, v, code, W, ref, t, kp, kd, effort)
+                    assert np.array_equal(tau, expected) and hit == clipped
+                    assert hit == bool(np.isfinite(effort).all())
 
 
 def test_force_control_non_square_system_uses_least_squares(robot, legs):

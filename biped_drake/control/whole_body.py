@@ -169,6 +169,56 @@ def _wbc_solve(
     return True
 
 
+@kernel
+def servo_acceleration(ref, theta, thetadot, t, kp, kd, qdd):
+    """qdd <- the joint servo acceleration [rad/s^2] from the held references at time t.
+
+    ref = [theta_ref, thetadot_ref, thetaddot_ref, t_ref] extrapolated to t (second-order
+    hold), then a PD: qdd = acc + kp (pos - theta) + kd (vel - thetadot).
+    """
+    N = theta.shape[0]
+    dt = t - ref[3 * N]
+    for i in range(N):
+        acc = ref[2 * N + i]
+        vel = ref[N + i] + acc * dt
+        pos = ref[i] + (ref[N + i] + 0.5 * acc * dt) * dt
+        qdd[i] = acc + kp * (pos - theta[i]) + kd * (vel - thetadot[i])
+
+
+@kernel
+def clip_effort(tau, effort):
+    """Clip tau to +-effort in place; return True if any entry was clipped (or is nan)."""
+    hit = False
+    for i in range(tau.shape[0]):
+        e = effort[i]
+        if tau[i] > e:
+            tau[i] = e
+            hit = True
+        elif tau[i] < -e:
+            tau[i] = -e
+            hit = True
+        elif tau[i] != tau[i]:
+            hit = True
+    return hit
+
+
+@kernel
+def _servo_wbc(
+    ref, t, kp, kd, effort, H, b, S, mask, R_WL, p_WL, x, v, W, sole_damping, links, w_off,
+    centers, chains, chain_len, known, unknown, damping, J, A_u, r, uE, vdot, tau, qdd,
+):  # fmt: skip
+    """`servo_acceleration`, `_wbc_solve` and `clip_effort` in one call: 1 the torques
+    were clipped, 0 not, -1 the reduced system is singular (nothing clipped)."""
+    N = tau.shape[0]
+    servo_acceleration(ref, x[12 : 12 + N], v[6:], t, kp, kd, qdd)
+    if not _wbc_solve(
+        H, b, S, mask, R_WL, p_WL, v, qdd, W, sole_damping, links, w_off, centers, chains,
+        chain_len, known, unknown, damping, J, A_u, r, uE, vdot, tau,
+    ):  # fmt: skip
+        return -1
+    return 1 if clip_effort(tau, effort) else 0
+
+
 def spatial_velocities_and_bias(kin: Kinematics, v: np.ndarray):
     """Return (V (L,6), A0 (L,6)): link spatial velocities and accelerations at vdot = 0."""
     return dynamics.motion_bias(kin, v)
@@ -215,6 +265,8 @@ class WholeBodyForceControl:
         self.N = robot.num_joints
         self._damping = np.ascontiguousarray(robot.damping, dtype=float)
         self._uE = np.empty(self.nv)
+        self._vdot = np.empty(self.nv)  # servo_torque's work arrays
+        self._qdd = np.empty(self.N)
         self._supports = {}
         # Support sets by dict order (wrenches stacked in that order) and by support code
         # (wrench vector [W_R; W_L]).
@@ -301,6 +353,30 @@ class WholeBodyForceControl:
         """Return tau (N,) [N m] for a support code (DOUBLE, RIGHT, LEFT, NONE) and the
         wrench references W = [W_R; W_L] (12,) [f; n] (as `torque` with that support)."""
         return self._solve(x, v, self._codes[support], W, qdd_servo, sole_damping)[0]
+
+    def servo_torque(
+        self, x, v, support: int, W, ref, t: float, kp: float, kd: float, effort,
+        sole_damping: float = 20.0,
+    ) -> tuple[np.ndarray, bool]:  # fmt: skip
+        """Return (tau (N,) [N m], clipped) for a support code and the wrench references W =
+        [W_R; W_L] (12,), the servo joints following ref = [theta_ref, thetadot_ref,
+        thetaddot_ref, t_ref] (3N + 1) at time t [s] (`servo_acceleration`, gains kp [1/s^2],
+        kd [1/s]); tau clipped to +-effort (N,) [N m] (`clip_effort`). One compiled call (the
+        hot path: shapes are the caller's)."""
+        sup = self._codes[support]
+        kin, H, b = self.robot.dynamics_terms(x, v, self.gravity)  # memoized; the plant's too
+        tau = np.empty(self.N)
+        qdd = self._qdd
+        status = _servo_wbc(
+            ref, t, kp, kd, effort, H, b, kin.S, kin.mask, kin.R_WL, kin.p_WL, x, v, W,
+            float(sole_damping), sup.links, sup.w_off, sup.centers, sup.chains, sup.chain_len,
+            sup.known, sup.unknown, self._damping, sup.J, sup.A_u, sup.r, self._uE,
+            self._vdot, tau, qdd,
+        )  # fmt: skip
+        if status < 0:  # singular reduced system: LAPACK (`_solve`)
+            tau = self._solve(x, v, sup, W, qdd, sole_damping)[0]
+            return tau, bool(clip_effort(tau, effort))
+        return tau, status == 1
 
     def _solve(self, x, v, sup: _Support, W, qdd, sole_damping):
         # The kernels do not check bounds: check the shapes here.

@@ -30,7 +30,6 @@ import logging
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from biped_drake._jit import kernel
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.footholds import TerrainSwing
@@ -66,39 +65,6 @@ from biped_drake.model.robot import RobotModel
 from biped_drake.rotation import rodrigues, yaw_matrix
 
 _log = logging.getLogger(__name__)
-
-
-@kernel
-def _servo_acceleration(ref, theta, thetadot, t, kp, kd, qdd):
-    """qdd <- the joint servo acceleration [rad/s^2] from the held references at time t.
-
-    ref = [theta_ref, thetadot_ref, thetaddot_ref, t_ref] extrapolated to t (second-order
-    hold), then a PD: qdd = acc + kp (pos - theta) + kd (vel - thetadot).
-    """
-    N = theta.shape[0]
-    dt = t - ref[3 * N]
-    for i in range(N):
-        acc = ref[2 * N + i]
-        vel = ref[N + i] + acc * dt
-        pos = ref[i] + (ref[N + i] + 0.5 * acc * dt) * dt
-        qdd[i] = acc + kp * (pos - theta[i]) + kd * (vel - thetadot[i])
-
-
-@kernel
-def _clip_effort(tau, effort):
-    """Clip tau to +-effort in place; return True if any entry was clipped (or is nan)."""
-    hit = False
-    for i in range(tau.shape[0]):
-        e = effort[i]
-        if tau[i] > e:
-            tau[i] = e
-            hit = True
-        elif tau[i] < -e:
-            tau[i] = -e
-            hit = True
-        elif tau[i] != tau[i]:
-            hit = True
-    return hit
 
 
 class RobotState:
@@ -318,7 +284,6 @@ class LegController(_UpperLayer):
         self.num_saturated = 0
         self.max_ik_error = 0.0
         self._nx, self._nv = robot.num_positions, robot.num_velocities
-        self._qdd = np.empty(self.N)
         self._eye = np.eye(3)
 
     def _update(self, context, discrete_state):
@@ -422,9 +387,8 @@ class LegController(_UpperLayer):
         x, v = s[: self._nx], s[self._nx : self._nx + self._nv]
         W = self.wrench_port.Eval(context)
         ref = context.get_discrete_state(0).get_value()
-        qdd = self._qdd
-        _servo_acceleration(ref, x[12:], v[6:], t, self.kp, self.kd, qdd)
-        tau = self.wbc.torque_phase(x, v, support, W, qdd)
-        if _clip_effort(tau, self.effort):
+        tau, saturated = self.wbc.servo_torque(x, v, support, W, ref, t, self.kp, self.kd,
+                                               self.effort)  # fmt: skip
+        if saturated:
             self.num_saturated += 1
         output.SetFromVector(tau)
