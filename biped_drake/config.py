@@ -72,6 +72,9 @@ class GaitConfig:
     # [s] time constant of the step adjustment's low-pass on the landing point at lift-off,
     # shrinking toward the touchdown (walking.planner.StepAdjustment; 0: none)
     adjust_filter: float = 0.0
+    # [s] over known terrain, the landing point stays put over the swing's last this long
+    # (the step adjustment's last moves put the soles on their edges down stairs; 0: never)
+    known_terrain_freeze: float = 0.1
     # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
     lateral_horizon: int = 3
     # [m] the placement QP's ankle strategy: how far each step's pendulum pivot (the centre of
@@ -151,6 +154,7 @@ class GaitConfig:
         in_range(p + "max_foot_speed", self.max_foot_speed, 0.0, 10.0, lo_open=True, unit="m/s")
         in_range(p + "adjust_deadband", self.adjust_deadband, 0.0, 0.05, unit="m")
         in_range(p + "adjust_filter", self.adjust_filter, 0.0, 0.2, unit="s")
+        in_range(p + "known_terrain_freeze", self.known_terrain_freeze, 0.0, 1.0, unit="s")
         n = self.lateral_horizon
         if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n <= 10:
             raise ConfigError(p + "lateral_horizon", f"must be an integer in [0, 10], got {n!r}")

@@ -131,7 +131,7 @@ def _step_adjustment(config: WalkConfig, setup: WalkingSetup) -> StepAdjustment 
         )
     return StepAdjustment(
         setup.reference, limits, config.control_ticks, g.adjust_deadband, placement, sagittal,
-        g.adjust_filter,
+        g.adjust_filter, g.known_terrain_freeze,
     )  # fmt: skip
 
 

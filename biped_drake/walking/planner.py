@@ -351,7 +351,8 @@ class FootstepPlanner(LeafSystem):
         """Step adjustment (`control.step_adjust`): move the landing point of the step in
         progress by the capture-point error carried to its touchdown; with the step timing
         adaptation (`control.step_timing`) move that touchdown too when the landing point
-        is out of reach."""
+        is out of reach. Over known terrain not in the swing's last freeze_time: moved then,
+        the sole landed on its toe's corner down the stairs (docs/decisions.md)."""
         adj, clock = self.adjustment, self._clock
         ticks = self._ticks
         h = ticks.time_step
@@ -363,7 +364,8 @@ class FootstepPlanner(LeafSystem):
         t = (n + 1) * h  # the landing point in force from tick n + 1 on
         end = clock.end(old)
         tau = end * h - t  # to the planned touchdown
-        if tau <= 0.0:  # a late touchdown (by contact): the landing point stays, at rest
+        frozen = self.terrain is not None and tau < adj.freeze_time  # its final descent
+        if tau <= 0.0 or frozen:  # or a late touchdown (by contact): it stays, at rest
             if np.any(old[PLAN_LAND_RATE]):
                 plan = old.copy()
                 plan[PLAN_LAND_RATE] = 0.0
@@ -433,6 +435,9 @@ class StepAdjustment:
     # e^(omega (tau - T_sw)) toward the touchdown (Eq (1)'s noise gain relative to lift-off:
     # a late push is answered at once)
     filter_time: float = 0.0
+    # [s] over known terrain the landing point stays put over the swing's last freeze_time
+    # (`gait.known_terrain_freeze`; 0: never)
+    freeze_time: float = 0.0
 
 
 @dataclass(frozen=True)
