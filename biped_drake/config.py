@@ -72,9 +72,10 @@ class GaitConfig:
     # [s] time constant of the step adjustment's low-pass on the landing point at lift-off,
     # shrinking toward the touchdown (walking.planner.StepAdjustment; 0: none)
     adjust_filter: float = 0.0
-    # [s] over known terrain, the landing point stays put over the swing's last this long
-    # (the step adjustment's last moves put the soles on their edges down stairs; 0: never)
-    known_terrain_freeze: float = 0.1
+    # [s] over known terrain, in a swing between heights more than 5 cm apart (a stair), the
+    # landing point stays put over the swing's last this long (the step adjustment's last
+    # moves put the soles on their toes' corners down stairs; 0: never)
+    known_terrain_freeze: float = 0.15
     # steps of the lateral placement QP with adaptation (control.step_mpc; 0: Eq 39, clamped)
     lateral_horizon: int = 3
     # [m] the placement QP's ankle strategy: how far each step's pendulum pivot (the centre of

@@ -309,14 +309,14 @@ def test_the_plan_keeps_the_commanded_pace_over_the_treads(velocity):
 @pytest.mark.slow
 def test_the_adjusted_landing_stays_put_over_the_final_descent_down_stairs():
     """With the step adjustment (gait.adaptation) over known terrain the landing point stays
-    put over the swing's last gait.known_terrain_freeze (0.1 s): down five 10 cm stairs the
-    loaded sole's centre of pressure stays >= 15 mm inside it (measured +19.9 mm); moved to
+    put over the swing's last gait.known_terrain_freeze (0.15 s): down five 10 cm stairs the
+    loaded sole's centre of pressure stays >= 15 mm inside it (measured +20.0 mm); moved to
     the end (freeze 0) the sole lands on its toe's corner (measured -0.3 mm)."""
     margins = {}
-    for freeze in (0.1, 0.0):
+    for freeze in (0.15, 0.0):
         g = GaitConfig(adaptation=True, step_timing=True, known_terrain_freeze=freeze)
         result = run_walk(WalkConfig(terrain="stairs:-0.1,0.3", verify_every=0, gait=g))
         assert result.outcome == "completed", result.summary()
         margins[freeze] = result.metrics["cop_margin_min"]
-    assert margins[0.1] >= 0.015
+    assert margins[0.15] >= 0.015
     assert margins[0.0] < 0.005

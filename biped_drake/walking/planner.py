@@ -54,7 +54,7 @@ from biped_drake.control.step_adjust import (
 )
 from biped_drake.control.step_mpc import StepPlacement
 from biped_drake.control.step_timing import StepTiming, choose_touchdown
-from biped_drake.control.swing import clearance_swing, swing_reference
+from biped_drake.control.swing import PRESS_DROP, clearance_swing, swing_reference
 from biped_drake.gait import LEFT, GaitSchedule, TickPhases
 from biped_drake.model import dynamics
 from biped_drake.model.legs import Leg
@@ -351,7 +351,8 @@ class FootstepPlanner(LeafSystem):
         """Step adjustment (`control.step_adjust`): move the landing point of the step in
         progress by the capture-point error carried to its touchdown; with the step timing
         adaptation (`control.step_timing`) move that touchdown too when the landing point
-        is out of reach. Over known terrain not in the swing's last freeze_time: moved then,
+        is out of reach. Over known terrain not in the last freeze_time of a swing between
+        heights more than PRESS_DROP apart (a stair, a stride on a steep slope): moved then,
         the sole landed on its toe's corner down the stairs (docs/decisions.md)."""
         adj, clock = self.adjustment, self._clock
         ticks = self._ticks
@@ -364,7 +365,11 @@ class FootstepPlanner(LeafSystem):
         t = (n + 1) * h  # the landing point in force from tick n + 1 on
         end = clock.end(old)
         tau = end * h - t  # to the planned touchdown
-        frozen = self.terrain is not None and tau < adj.freeze_time  # its final descent
+        frozen = (  # over known terrain, a swing's final descent onto another height
+            self.terrain is not None
+            and tau < adj.freeze_time
+            and abs(old[PLAN_P_LAND][2] - old[PLAN_P_SWING0][2]) > PRESS_DROP
+        )
         if tau <= 0.0 or frozen:  # or a late touchdown (by contact): it stays, at rest
             if np.any(old[PLAN_LAND_RATE]):
                 plan = old.copy()
@@ -435,8 +440,8 @@ class StepAdjustment:
     # e^(omega (tau - T_sw)) toward the touchdown (Eq (1)'s noise gain relative to lift-off:
     # a late push is answered at once)
     filter_time: float = 0.0
-    # [s] over known terrain the landing point stays put over the swing's last freeze_time
-    # (`gait.known_terrain_freeze`; 0: never)
+    # [s] over known terrain the landing point stays put over the last freeze_time of a
+    # swing between heights more than PRESS_DROP apart (`gait.known_terrain_freeze`; 0: never)
     freeze_time: float = 0.0
 
 
