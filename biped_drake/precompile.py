@@ -28,6 +28,7 @@ def precompile(duration: float = 2.0) -> float:
     from biped_drake import model_path
     from biped_drake.config import WalkConfig
     from biped_drake.model.robot import RobotModel
+    from biped_drake.model.terrain import Slope
     from biped_drake.sim.impulse_plant import ImpulsePlant
     from biped_drake.walking.run import run_walk
 
@@ -41,6 +42,8 @@ def precompile(duration: float = 2.0) -> float:
         kin = robot.kinematics(x)
         robot.com_jacobian(x, kin)
         robot.point_jacobians(kin, robot.contact_links[:2], np.zeros((2, 3)))
+        for terrain in (None, Slope(0.1)):  # the fall monitor's flat and terrain paths
+            robot.fall_signals(x, kin, terrain)
     # a box dropped on the ground and sliding (the plant's contact paths)
     from pydrake.systems.analysis import Simulator
 

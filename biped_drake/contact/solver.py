@@ -178,13 +178,10 @@ class ImpulseSolver:
         method, iterations = self._after_setup(status, up, tol, ws, groups, p_W, v_plus, f_C, f_W)
         return ImpulseResult(f_W, f_C, v_plus, ws[6].copy(), method, iterations)
 
-    def _after_setup(
-        self, status, up, tol, ws, groups, p_W, v_plus, f_C, f_W, active_set_tried=False
-    ) -> tuple:
+    def _after_setup(self, status, up, tol, ws, groups, p_W, v_plus, f_C, f_W) -> tuple:
         """Return (method, iterations) after `_setup_and_stick`'s status 0 or 1: count an
-        accepted shortcut (1), else solve the problem set up in ws by the active set (unless
-        active_set_tried: the caller's compiled step tried it), the compiled interior point
-        and Clarabel in turn and fill v_plus, f_C, f_W (Eq 66)."""
+        accepted shortcut (1), else solve the problem set up in ws by the active set, the
+        compiled interior point and Clarabel in turn and fill v_plus, f_C, f_W (Eq 66)."""
         if status == 1:
             self.num_stick += 1
             return "stick", 0
@@ -195,10 +192,9 @@ class ImpulseSolver:
         method = "clarabel"
         iterations = 0
         if self.active_set and d == 3 and groups is not None:
-            if not active_set_tried:
-                f, iterations = self._twist.solve(
-                    Q, q, target, groups, p_W, R_WC, up, tol, self.max_active_set
-                )
+            f, iterations = self._twist.solve(
+                Q, q, target, groups, p_W, R_WC, up, tol, self.max_active_set
+            )
             if f is not None:
                 method = "active_set"
                 self.num_active_set += 1

@@ -22,9 +22,9 @@ from pydrake.geometry import Box, Capsule, Cylinder, SceneGraph, Sphere
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from biped_drake._jit import kernel
 from biped_drake.model import collide, dynamics
 from biped_drake.model.dynamics import GRAVITY_W, Kinematics
+from biped_drake.model.probes import flat_fall_signals, lowest_probe_points, tilt_deg_of
 from biped_drake.model.terrain.base import Flat
 from biped_drake.model.tree import tree_from_plant
 from biped_drake.rotation import quaternion_from_rotation, rotation_from_quaternion
@@ -69,68 +69,6 @@ def _vector(name: str, value, size: int) -> np.ndarray:
         bad = np.nonzero(~np.isfinite(arr))[0].tolist()
         raise ValueError(f"{name} must be finite, got non-finite entries at {bad}")
     return arr
-
-
-@kernel
-def _lowest_probe_points(R_WL, p_WL, links, p_L, axis_L, radius, p_W, r_eff):
-    """Fill p_W (m,3) [m] with each probe's lowest point in W and r_eff (m,) with its radius.
-
-    A sphere probe (axis 0): its center p_WL + R_WL p_L and its radius. A disk probe (unit
-    axis a_L, radius r): the rim point lowest along z, the center minus r along the in-plane
-    "up" u = e_z - a_z a (normalized; a horizontal disk: any rim point, the center), radius 0.
-    """
-    for j in range(links.shape[0]):
-        i = links[j]
-        a = np.zeros(3)
-        c = np.empty(3)
-        for r in range(3):
-            c[r] = p_WL[i, r] + R_WL[i, r, 0] * p_L[j, 0] + R_WL[i, r, 1] * p_L[j, 1]
-            c[r] += R_WL[i, r, 2] * p_L[j, 2]
-            a[r] = R_WL[i, r, 0] * axis_L[j, 0] + R_WL[i, r, 1] * axis_L[j, 1]
-            a[r] += R_WL[i, r, 2] * axis_L[j, 2]
-        if a[0] == 0.0 and a[1] == 0.0 and a[2] == 0.0:  # a sphere
-            r_eff[j] = radius[j]
-            for r in range(3):
-                p_W[j, r] = c[r]
-            continue
-        r_eff[j] = 0.0
-        u0, u1, u2 = -a[2] * a[0], -a[2] * a[1], 1.0 - a[2] * a[2]
-        norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
-        s = radius[j] / norm if norm > 1e-9 else 0.0
-        p_W[j, 0] = c[0] - s * u0
-        p_W[j, 1] = c[1] - s * u1
-        p_W[j, 2] = c[2] - s * u2
-
-
-@kernel
-def _flat_fall_signals(
-    x, mass, total_mass, R_WL, p_WL, p_WCm, probe_links, probe_p_L, probe_axis_L,
-    probe_radius, p_W, r_eff, pair_links, pair_R_LS, pair_center, pair_half, height,
-):  # fmt: skip  # pragma: no cover - compiled
-    """Return (tilt [deg], COM height [m], clearance [m], its probe index or -1, the feet's
-    penetration [m] or -1 with fewer than two feet) over flat ground of the given height
-    [m], in one call: `report.tilt_deg`, `dynamics.center_of_mass`, `body_clearance`,
-    `foot_penetration`."""
-    tilt = math.degrees(math.acos(min(max(x[11], -1.0), 1.0)))  # A_B (2, 2) at x[3 + 8]
-    com = dynamics._com_kernel(mass, total_mass, p_WCm)
-    clearance, j = math.inf, -1
-    if probe_links.shape[0]:
-        _lowest_probe_points(
-            R_WL, p_WL, probe_links, probe_p_L, probe_axis_L, probe_radius, p_W, r_eff
-        )
-        for i in range(probe_links.shape[0]):
-            gap = (p_W[i, 2] - height) - r_eff[i]
-            if gap != gap:  # nan: np.argmin's choice
-                clearance, j = gap, i
-                break
-            if j < 0 or gap < clearance:
-                clearance, j = gap, i
-    feet = -1.0
-    if pair_links.shape[0] == 2:
-        feet = collide.sole_boxes_penetration(
-            R_WL, p_WL, pair_links, pair_R_LS, pair_center, pair_half
-        )
-    return tilt, com[2] - height, clearance, j, feet
 
 
 def _freeze(*arrays) -> None:
@@ -518,7 +456,7 @@ class RobotModel:
         if n == 0:
             return math.inf, ""
         p, radius = self._probe_work
-        _lowest_probe_points(
+        lowest_probe_points(
             kin.R_WL, kin.p_WL, self.probe_links, self.probe_p_L, self.probe_axis_L,
             self.probe_radius, p, radius,
         )  # fmt: skip
@@ -539,7 +477,7 @@ class RobotModel:
         if terrain is None or type(terrain) is Flat:
             height = 0.0 if terrain is None else float(terrain.height0)
             p, radius = self._probe_work
-            tilt, com_height, clearance, j, feet = _flat_fall_signals(
+            tilt, com_height, clearance, j, feet = flat_fall_signals(
                 x, self.tree.mass, self.tree._total_mass, kin.R_WL, kin.p_WL, kin.p_WCm,
                 self.probe_links, self.probe_p_L, self.probe_axis_L, self.probe_radius, p,
                 radius, *self._foot_pair, height,
@@ -549,7 +487,7 @@ class RobotModel:
         com = self.com(x, kin)
         clearance, link = self.body_clearance(kin, terrain)
         height = float(com[2] - terrain.height(com[:2]))
-        tilt = float(math.degrees(math.acos(min(max(float(x[11]), -1.0), 1.0))))
+        tilt = float(tilt_deg_of(x))
         return tilt, height, clearance, link, self.foot_penetration(kin)
 
     def foot_penetration(self, kin: Kinematics) -> float:
