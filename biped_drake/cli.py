@@ -135,17 +135,23 @@ def add_set_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def settings_of(parser: argparse.ArgumentParser, args: argparse.Namespace) -> dict:
-    """Return {dotted field: value} of args.set, checked against the config (an unknown
-    field or a bad value is parser.error: one line, exit status 2), as is a sweep's
-    --step-timing without its --adaptation."""
+    """Return {dotted field: value} of args.set, checked against the config together with
+    the sweep's controller flags (an unknown field or a bad value is parser.error: one line,
+    exit status 2), as is a sweep's --step-timing without its --adaptation."""
     from biped_drake.config import ConfigError
     from biped_drake.walking.task import config_from_params
 
     if getattr(args, "step_timing", False) and not getattr(args, "adaptation", False):
         parser.error("argument --step-timing: needs --adaptation (the step adjustment)")
     settings = dict(args.set)
+    flags = {  # the fields the flags set (a --set of the same field wins, as in the runs)
+        "gait.adaptation": getattr(args, "adaptation", False),
+        "gait.arm_swing": getattr(args, "arm_swing", False),
+        "gait.touchdown": getattr(args, "touchdown", "time") or "time",
+        "gait.step_timing": getattr(args, "step_timing", False),
+    }
     try:
-        config_from_params(settings)
+        config_from_params(flags | settings)
     except ConfigError as err:
         parser.error(f"argument --set: {err}")
     return settings

@@ -97,6 +97,12 @@ class GaitConfig:
     # [m] a contact ends the swing early only while its reference is this high above the
     # landing point (the ground higher than expected); later ones wait for the nominal tick
     early_touchdown_height: float = 0.005
+    # touchdown by contact, blind: the next landing on the plane of the stance sole (its
+    # measured orientation; control.ground_estimate), level while the sole is tilted less
+    # than ground_min_tilt, tilted at most ground_max_tilt [deg]
+    ground_estimate: bool = False
+    ground_min_tilt: float = 2.0  # [deg]
+    ground_max_tilt: float = 12.0  # [deg]
     # the swing in progress shortened (or lengthened) when its landing point is out of reach
     # (control.step_timing; needs adaptation), its duration from lift-off kept within
     # [min_swing, the nominal swing + max_swing_stretch]; timing_weight [m/s]: a change of
@@ -169,6 +175,15 @@ class GaitConfig:
         in_range(p + "max_swing_extension", self.max_swing_extension, 0.0, 1.0, unit="s")
         in_range(p + "extension_speed", self.extension_speed, 0.0, 2.0, unit="m/s")
         in_range(p + "early_touchdown_height", self.early_touchdown_height, 0.0, 0.2, unit="m")
+        if not isinstance(self.ground_estimate, bool):
+            raise ConfigError(
+                p + "ground_estimate", f"must be true or false, got {self.ground_estimate!r}"
+            )
+        if self.ground_estimate and self.touchdown != "contact":
+            raise ConfigError(p + "ground_estimate", "needs gait.touchdown: contact")
+        hi = in_range(p + "ground_max_tilt", self.ground_max_tilt, 0.0, 30.0, lo_open=True,
+                      unit="deg")  # fmt: skip
+        in_range(p + "ground_min_tilt", self.ground_min_tilt, 0.0, hi, hi_open=True, unit="deg")
         if not isinstance(self.step_timing, bool):
             raise ConfigError(p + "step_timing", f"must be true or false, got {self.step_timing!r}")
         if self.step_timing and not self.adaptation:

@@ -591,8 +591,15 @@ def test_sweeps_pass_the_step_timing_and_any_setting_to_the_walks(monkeypatch, c
             (["--set", "posture.nope=1"], "posture.nope: unknown config field"),
             (["--set", "posture.push_yield=2"], "posture.push_yield: must be in [0, 1]"),
             (["--set", "push_yield"], "expected KEY=VALUE"),
+            (["--set", "gait.ground_estimate=true"], "needs gait.touchdown: contact"),
         ):
             with pytest.raises(SystemExit) as exit_info:
                 module.main(bad + ["--workers", "0"])
             err = capsys.readouterr().err
             assert exit_info.value.code == 2 and says in err and err.count("\n") == 1, err
+        # a --set checked together with the flags: valid with --touchdown contact
+        from biped_drake.cli import settings_of
+
+        parser = module.build_parser()
+        args = parser.parse_args(["--touchdown", "contact", "--set", "gait.ground_estimate=true"])
+        assert settings_of(parser, args) == {"gait.ground_estimate": True}

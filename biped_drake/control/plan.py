@@ -15,7 +15,9 @@ from biped_drake.gait import DOUBLE, LEFT, RIGHT, GaitSchedule
 __all__ = [
     "PLAN_COM0",
     "PLAN_COP",
+    "PLAN_GROUND",
     "PLAN_LAND_RATE",
+    "PLAN_N_SWING0",
     "PLAN_P_LAND",
     "PLAN_P_STANCE",
     "PLAN_P_SWING0",
@@ -54,7 +56,11 @@ PLAN_YAW = slice(38, 41)  # yaw [rad] about world z of the stance sole, of the s
 PLAN_TIMING = slice(41, 44)  # the swing's timing [n_r, m_r, n_e]: from tick n_r on, its phase
 #   rises from m_r to 1 at the tick n_e of its planned touchdown (nominally n_r the lift-off,
 #   m_r = 0 and n_e = start + n_T; `StepClock`; the step timing adaptation moves n_e)
-PLAN_SIZE = 44
+PLAN_GROUND = slice(44, 47)  # the ground's unit normal under the landing, W: the plane
+#   through PLAN_P_STANCE estimated from the stance sole (blind, `gait.ground_estimate`,
+#   `control.ground_estimate`; (0, 0, 1) otherwise)
+PLAN_N_SWING0 = slice(47, 50)  # the same estimate under the swing sole at lift-off
+PLAN_SIZE = 50
 
 
 def other(side: int) -> int:

@@ -33,6 +33,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.footholds import TerrainSwing
+from biped_drake.control.ground_estimate import GroundSwing
 from biped_drake.control.plan import (
     PLAN_LAND_RATE,
     PLAN_P_LAND,
@@ -246,12 +247,17 @@ class LegController(_UpperLayer):
         clock: StepClock | None = None,
         extension_speed: float = 0.0,
         terrain=None,
+        ground_estimate: bool = False,
     ):
         super().__init__()
         self.robot, self.legs, self.schedule = robot, legs, schedule
         # the known terrain (None: flat): swings over its heights, soles along its normals
         half = legs[LEFT].foot.half_length
         self._over = None if terrain is None else TerrainSwing(terrain, swing_height, half)
+        if ground_estimate:  # blind: over the ground the planner estimated (the plan's)
+            if terrain is not None:
+                raise ValueError("the ground estimate is for blind walks (terrain None)")
+            self._over = GroundSwing(swing_height, half)
         self.arm_swing = arm_swing
         self.rs = RobotState(robot)
         self.N = robot.num_joints

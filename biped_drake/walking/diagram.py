@@ -25,6 +25,7 @@ from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control.arm_swing import ArmSwing
 from biped_drake.control.foot_wrench_qp import FootWrenchQP
 from biped_drake.control.footholds import surface_frame
+from biped_drake.control.ground_estimate import GroundEstimate
 from biped_drake.control.plan import StepClock
 from biped_drake.control.posture import PostureGains
 from biped_drake.control.steering import SteeredGait
@@ -155,6 +156,15 @@ def _touchdown(config: WalkConfig, setup: WalkingSetup) -> Touchdown | None:
     )
 
 
+def _ground_estimate(config: WalkConfig, setup: WalkingSetup) -> GroundEstimate | None:
+    """Return the planner's ground estimate of config.gait.ground_estimate (None: off, or
+    the terrain is known)."""
+    g = config.gait
+    if not g.ground_estimate or setup.terrain is not None:
+        return None
+    return GroundEstimate(math.radians(g.ground_min_tilt), math.radians(g.ground_max_tilt))
+
+
 # [s] a change of the step timing leaves at least this long to the touchdown
 MIN_REMAINING = 0.02
 
@@ -193,6 +203,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
     """Add the footstep planner, posture controller and leg controller; return them."""
     robot, p = setup.robot, config.posture
     touchdown, timing = _touchdown(config, setup), _step_timing(config, setup)
+    ground = _ground_estimate(config, setup)
     by_time = touchdown is None
     clock = StepClock(setup.schedule, by_time) if timing is not None or not by_time else None
     planner = builder.AddSystem(
@@ -208,6 +219,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             terrain=setup.terrain,
             cop_limit=config.gait.cop_offset,
             timing=timing,
+            ground=ground,
         )  # fmt: skip
     )
     planner.set_name("footstep_planner")
@@ -250,6 +262,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             clock=clock,
             extension_speed=touchdown.extension_speed if touchdown is not None else 0.0,
             terrain=setup.terrain,
+            ground_estimate=ground is not None,
         )  # fmt: skip
     )
     legs.set_name("leg_controller")

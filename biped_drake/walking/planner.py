@@ -22,10 +22,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake.control import dipm
 from biped_drake.control.footholds import TerrainSwing, snap_foothold
+from biped_drake.control.ground_estimate import LEVEL, GroundEstimate, GroundSwing, plane_height
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_COP,
+    PLAN_GROUND,
     PLAN_LAND_RATE,
+    PLAN_N_SWING0,
     PLAN_P_LAND,
     PLAN_P_STANCE,
     PLAN_P_SWING0,
@@ -90,6 +93,7 @@ class FootstepPlanner(LeafSystem):
         terrain=None,
         cop_limit: float = 0.0,
         timing: StepTiming | None = None,
+        ground: GroundEstimate | None = None,
     ):
         super().__init__()
         if timing is not None and adjustment is None:
@@ -102,6 +106,12 @@ class FootstepPlanner(LeafSystem):
         self._terrain_swing = None  # the swing reference over the known terrain (by contact)
         if terrain is not None and touchdown is not None:
             self._terrain_swing = TerrainSwing(terrain, touchdown.swing_height, self._sole[0])
+        # blind, by contact: the ground under the landing estimated from the stance sole
+        if ground is not None and (terrain is not None or touchdown is None):
+            raise ValueError("the ground estimate is for blind walks with touchdown by contact")
+        self.ground = ground
+        if ground is not None:
+            self._terrain_swing = GroundSwing(touchdown.swing_height, self._sole[0])
         if not 0.0 <= disturbance_gain < 1.0:
             raise ValueError(f"disturbance_gain must be in [0, 1), got {disturbance_gain}")
         self.disturbance_gain = float(disturbance_gain)
@@ -252,7 +262,12 @@ class FootstepPlanner(LeafSystem):
             p_st[2], p_sw[2] = self.terrain.height(np.stack([p_st[:2], p_sw[:2]]))
         elif not contact:  # the paper's: the ground is at ground_height
             p_st[2] = p_sw[2] = self.ground_height
-        # else the soles where they are: the next landing expected at the stance's height
+        # else the soles where they are: the next landing expected at the stance's height,
+        # or on the plane of the stance sole (the ground estimate)
+        n_st = n_sw = LEVEL
+        if self.ground is not None:
+            n_st = self.ground.normal(self.robot.foot_pose(kin, self.legs[stance].foot)[0])
+            n_sw = self.ground.normal(self.robot.foot_pose(kin, self.legs[other(stance)].foot)[0])
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
         u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
         adjusted, cop = np.zeros(2), np.zeros(2)
@@ -301,6 +316,8 @@ class FootstepPlanner(LeafSystem):
                         step, p_c[0], v_c[0], p_st[0], shift[0], w_hat[0]
                     )
         z_land = p_st[2] if contact else self.ground_height
+        if self.ground is not None:
+            z_land = plane_height(land, p_st, n_st)
         if self.terrain is not None:  # moved to where the sole stands (footholds.snap_foothold)
             gait = self.planner.gait
             yaw, planned = gait.foot_yaw(step + 1), gait.foothold(step + 1) + shift
@@ -322,6 +339,7 @@ class FootstepPlanner(LeafSystem):
         plan[PLAN_P_LAND] = [land[0], land[1], z_land]
         plan[PLAN_COM0] = np.r_[p_c, v_c]
         plan[PLAN_COP] = cop
+        plan[PLAN_GROUND], plan[PLAN_N_SWING0] = n_st, n_sw
         self._clock.start(plan, n + 1)
         if psi is not None:  # the swing sole turns from its last stance yaw to its landing's
             gait = self.planner.gait
@@ -377,7 +395,7 @@ class FootstepPlanner(LeafSystem):
                 discrete_state.get_mutable_vector(0).SetFromVector(plan)
             return
         x, v = self.rs.split(self.state_port.Eval(context))
-        _, p_c, v_c = self._com_state(x, v)
+        kin, p_c, v_c = self._com_state(x, v)
         omega = self.planner.omega
         p_ref, v_ref, _ = adj.reference.posture_target(t, old)
         xi, xi_plan = capture_point(p_c + h * v_c, v_c, omega), capture_point(p_ref, v_ref, omega)
@@ -412,12 +430,20 @@ class FootstepPlanner(LeafSystem):
                 old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time * min(scale, 1.0)
             )
         moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
-        if not moved and not np.any(old[PLAN_LAND_RATE]):
+        n_st = old[PLAN_GROUND]
+        if self.ground is not None:  # the stance sole settles on its ground: read it again
+            stance = self.legs[int(old[PLAN_STANCE])].foot
+            n_st = self.ground.normal(self.robot.foot_pose(kin, stance)[0])
+        regrounded = not np.array_equal(n_st, old[PLAN_GROUND])
+        if not (moved or regrounded) and not np.any(old[PLAN_LAND_RATE]):
             return
         plan = old.copy()
         plan[PLAN_P_LAND.start : PLAN_P_LAND.start + 2] = land
         if self.terrain is not None:  # the known ground under the moved landing point
             plan[PLAN_P_LAND.start + 2] = float(self.terrain.height(land))
+        elif self.ground is not None:  # the estimated ground under it
+            plan[PLAN_GROUND] = n_st
+            plan[PLAN_P_LAND.start + 2] = plane_height(land, old[PLAN_P_STANCE], n_st)
         # The landing point's velocity over this control period, fed forward by the legs.
         plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)

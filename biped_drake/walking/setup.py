@@ -21,6 +21,8 @@ from biped_drake.config import ConfigError, WalkConfig
 from biped_drake.control import dipm, steering
 from biped_drake.control.plan import (
     PLAN_COM0,
+    PLAN_GROUND,
+    PLAN_N_SWING0,
     PLAN_P_LAND,
     PLAN_P_STANCE,
     PLAN_P_SWING0,
@@ -152,6 +154,7 @@ def make_setup(config: WalkConfig, robot: RobotModel | None = None) -> WalkingSe
     plan[PLAN_P_SWING0] = p_L if first == RIGHT else p_R
     plan[PLAN_P_LAND] = plan[PLAN_P_SWING0]
     plan[PLAN_COM0] = np.r_[com0, 0.0, 0.0, 0.0]
+    plan[PLAN_GROUND] = plan[PLAN_N_SWING0] = (0.0, 0.0, 1.0)
     return WalkingSetup(
         config, robot, legs, schedule, gait, planner, reference, x0, z_c, np.diag(I_c).copy(),
         plan, known,

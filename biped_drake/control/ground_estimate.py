@@ -1,0 +1,109 @@
+"""The ground under a blind walker's next landing, estimated from its stance sole.
+
+Issue "Recover", item 4 ("slopes handled through the measured sole orientation"). Walking
+blind with touchdown by contact, a sole that lands on a slope turns flat onto it (the
+support leg is force controlled: nothing holds the sole level). Its frame then tells the
+ground's inclination where the robot stands. The estimate is the plane through the stance
+sole's centre p_S along its normal n = z axis of R_WS:
+
+    z(x, y) = p_S,z - (n_x (x - p_S,x) + n_y (y - p_S,y)) / n_z,
+
+level (n = e_z) while the sole is tilted less than `min_tilt` (flat ground, the sole rocking
+on an edge or a tile: no slope is read into it), its tilt clipped to `max_tilt`. The footstep
+planner puts the next landing on it and the leg controller turns the swing sole from its
+lift-off ground onto it (`GroundSwing`, the known-terrain swing of `control.footholds` over
+the estimated plane), so the swing touches down on time and flat instead of early on its toe.
+
+Pure numpy. Imports: biped_drake.control (plan, footholds), rotation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from biped_drake.control.footholds import CLEARANCE_MARGIN, surface_frame
+from biped_drake.control.plan import (
+    PLAN_GROUND,
+    PLAN_N_SWING0,
+    PLAN_P_LAND,
+    PLAN_P_STANCE,
+    PLAN_P_SWING0,
+    PLAN_STEP,
+    PLAN_YAW,
+)
+from biped_drake.rotation import rotation_log
+
+__all__ = ["LEVEL", "GroundEstimate", "GroundSwing", "plane_height"]
+
+LEVEL = np.array([0.0, 0.0, 1.0])
+
+
+def plane_height(p_xy, point, normal) -> float:
+    """Return z [m], W, of the plane through point (3,) [m] with unit normal (3,) at p_xy (2,)."""
+    n = normal
+    return float(point[2] - (n[0] * (p_xy[0] - point[0]) + n[1] * (p_xy[1] - point[1])) / n[2])
+
+
+@dataclass(frozen=True)
+class GroundEstimate:
+    """The ground's normal read from a sole frame: level below min_tilt [rad], its tilt
+    clipped to max_tilt [rad] (`gait.ground_min_tilt`, `gait.ground_max_tilt`, in deg there)."""
+
+    min_tilt: float
+    max_tilt: float
+
+    def __post_init__(self):
+        if not 0.0 <= self.min_tilt < self.max_tilt < 0.5 * math.pi:
+            raise ValueError(
+                f"need 0 <= min_tilt < max_tilt < pi/2 [rad], got {self.min_tilt}, {self.max_tilt}"
+            )
+
+    def normal(self, R_WS) -> np.ndarray:
+        """Return the estimated ground normal (3,), W, under a sole of frame R_WS (3, 3)."""
+        n = np.asarray(R_WS, dtype=float)[:, 2]
+        s = math.hypot(n[0], n[1])  # sin of the tilt (n is a unit vector)
+        tilt = math.atan2(s, n[2])
+        if not tilt >= self.min_tilt or n[2] <= 0.0:  # level (also: nan, upside down)
+            return LEVEL.copy()
+        if tilt <= self.max_tilt:
+            return n / math.hypot(s, n[2])
+        a = self.max_tilt  # the same azimuth, tilted max_tilt
+        return np.array([math.sin(a) * n[0] / s, math.sin(a) * n[1] / s, math.cos(a)])
+
+
+class GroundSwing:
+    """The swing over the estimated ground of a plan, as `control.footholds.TerrainSwing`
+    over known terrain: `of(plan)` returns None where Eqs 43-44 do (both the lift-off's and
+    the landing's ground level), else (top [m], R_WS at lift-off, the rotation vector [rad]
+    from it to the landing's sole frame, W) for `control.swing.clearance_swing`. The planes:
+    PLAN_N_SWING0 under the swing sole at lift-off, PLAN_GROUND through the stance sole
+    (the landing's); the top is swing_height [m] above the highest of the soles' heights and
+    the estimated plane at the path's ends (extended by the sole's half length)."""
+
+    def __init__(self, swing_height: float, half_length: float):
+        self.swing_height = float(swing_height)
+        self.reach = float(half_length) + CLEARANCE_MARGIN
+        self._key, self._over = None, None
+
+    def of(self, plan):
+        """Return the swing over the estimated ground of plan (see the class), or None."""
+        n0, n1 = plan[PLAN_N_SWING0], plan[PLAN_GROUND]
+        if n0[2] == 1.0 and n1[2] == 1.0:  # level both ends (exactly: GroundEstimate's LEVEL)
+            return None
+        p0, p1, p_st = plan[PLAN_P_SWING0], plan[PLAN_P_LAND], plan[PLAN_P_STANCE]
+        key = (plan[PLAN_STEP], *p1, *p0, *n0, *n1)
+        if key == self._key:
+            return self._over
+        d = p1[:2] - p0[:2]
+        length = math.hypot(d[0], d[1])
+        u = d / length if length > 0.0 else np.zeros(2)
+        ends = (p0[:2] - self.reach * u, p1[:2] + self.reach * u)
+        ground = max(plane_height(e, p_st, n1) for e in ends)
+        _, yaw0, yaw1 = plan[PLAN_YAW]
+        R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
+        over = (max(ground, p0[2], p1[2]) + self.swing_height, R0, rotation_log(R1 @ R0.T))
+        self._key, self._over = key, over
+        return over
