@@ -430,11 +430,16 @@ class FootstepPlanner(LeafSystem):
                 old[PLAN_P_LAND], land, adj.control_ticks * h, adj.filter_time * min(scale, 1.0)
             )
         moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
-        n_st = old[PLAN_GROUND]
+        n_st, z_land = old[PLAN_GROUND], old[PLAN_P_LAND][2]
         if self.ground is not None:  # the stance sole settles on its ground: read it again
-            stance = self.legs[int(old[PLAN_STANCE])].foot
-            n_st = self.ground.normal(self.robot.foot_pose(kin, stance)[0])
-        regrounded = not np.array_equal(n_st, old[PLAN_GROUND])
+            R_st, p_st = self.robot.foot_pose(kin, self.legs[int(old[PLAN_STANCE])].foot)
+            n_st = self.ground.normal(R_st)
+            # on a slope, the plane through the sole where it is now (it may have turned
+            # onto the slope since the touchdown, its centre moving by up to a centimetre);
+            # level, at the stance's height at the touchdown (as `_decide`)
+            level = n_st[2] == 1.0
+            z_land = old[PLAN_P_STANCE][2] if level else plane_height(land, p_st, n_st)
+        regrounded = not (np.array_equal(n_st, old[PLAN_GROUND]) and z_land == old[PLAN_P_LAND][2])
         if not (moved or regrounded) and not np.any(old[PLAN_LAND_RATE]):
             return
         plan = old.copy()
@@ -443,7 +448,7 @@ class FootstepPlanner(LeafSystem):
             plan[PLAN_P_LAND.start + 2] = float(self.terrain.height(land))
         elif self.ground is not None:  # the estimated ground under it
             plan[PLAN_GROUND] = n_st
-            plan[PLAN_P_LAND.start + 2] = plane_height(land, old[PLAN_P_STANCE], n_st)
+            plan[PLAN_P_LAND.start + 2] = z_land
         # The landing point's velocity over this control period, fed forward by the legs.
         plan[PLAN_LAND_RATE] = (land - old[PLAN_P_LAND][:2]) / (adj.control_ticks * h)
         discrete_state.get_mutable_vector(0).SetFromVector(plan)
