@@ -103,6 +103,9 @@ class GaitConfig:
     ground_estimate: bool = False
     ground_min_tilt: float = 2.0  # [deg]
     ground_max_tilt: float = 12.0  # [deg]
+    # [deg] and only when the swing sole stood on ground within this of the stance sole's
+    # (a sole across an edge tilts alone; 0: the stance sole alone)
+    ground_agree: float = 0.0
     # the swing in progress shortened (or lengthened) when its landing point is out of reach
     # (control.step_timing; needs adaptation), its duration from lift-off kept within
     # [min_swing, the nominal swing + max_swing_stretch]; timing_weight [m/s]: a change of
@@ -184,6 +187,7 @@ class GaitConfig:
         hi = in_range(p + "ground_max_tilt", self.ground_max_tilt, 0.0, 30.0, lo_open=True,
                       unit="deg")  # fmt: skip
         in_range(p + "ground_min_tilt", self.ground_min_tilt, 0.0, hi, hi_open=True, unit="deg")
+        in_range(p + "ground_agree", self.ground_agree, 0.0, 30.0, unit="deg")
         if not isinstance(self.step_timing, bool):
             raise ConfigError(p + "step_timing", f"must be true or false, got {self.step_timing!r}")
         if self.step_timing and not self.adaptation:

@@ -72,6 +72,23 @@ def test_bad_limits_are_rejected():
         GroundEstimate(0.2, 0.1)
 
 
+def test_the_landing_normal_needs_both_soles_tilted_alike_with_agree():
+    """agree 0: the stance sole's; agree 3 deg: LEVEL unless the swing sole at lift-off
+    stood on ground within 3 deg of it (a sole across an edge tilts alone)."""
+    alone = GroundEstimate(math.radians(2.0), math.radians(12.0))
+    both = GroundEstimate(math.radians(2.0), math.radians(12.0), math.radians(3.0))
+    slope = EST.normal(_tilted(8.0, 0.0))
+    near = EST.normal(_tilted(6.0, 0.2))  # 2.4 deg from slope
+    far = EST.normal(_tilted(8.0, 1.0))  # 7.7 deg from slope
+    assert np.array_equal(alone.landing_normal(slope, LEVEL), slope)
+    assert np.array_equal(both.landing_normal(slope, LEVEL), LEVEL)  # the first step on
+    assert np.array_equal(both.landing_normal(slope, near), slope)
+    assert np.array_equal(both.landing_normal(slope, far), LEVEL)
+    assert np.array_equal(both.landing_normal(LEVEL, slope), LEVEL)  # level stance: level
+    with pytest.raises(ValueError, match="agree"):
+        GroundEstimate(0.0, 0.2, -0.1)
+
+
 def test_the_plane_height_is_the_slope_terrains():
     """A Slope through a point with the same normal: the same height everywhere."""
     ramp = Slope(math.radians(7.0), direction=(0.6, 0.8), origin=(0.4, -0.1, 0.03))

@@ -50,16 +50,34 @@ def plane_height(p_xy, point, normal) -> float:
 @dataclass(frozen=True)
 class GroundEstimate:
     """The ground's normal read from a sole frame: level below min_tilt [rad], its tilt
-    clipped to max_tilt [rad] (`gait.ground_min_tilt`, `gait.ground_max_tilt`, in deg there)."""
+    clipped to max_tilt [rad] (`gait.ground_min_tilt`, `gait.ground_max_tilt`, in deg there);
+    under the landing, the stance sole's when the swing sole at lift-off stood on ground
+    within `agree` [rad] of it (`landing_normal`; 0: the stance sole's alone)."""
 
     min_tilt: float
     max_tilt: float
+    agree: float = 0.0
 
     def __post_init__(self):
         if not 0.0 <= self.min_tilt < self.max_tilt < 0.5 * math.pi:
             raise ValueError(
                 f"need 0 <= min_tilt < max_tilt < pi/2 [rad], got {self.min_tilt}, {self.max_tilt}"
             )
+        if not 0.0 <= self.agree < 0.5 * math.pi:
+            raise ValueError(f"need 0 <= agree < pi/2 [rad], got {self.agree}")
+
+    def landing_normal(self, n_stance, n_swing) -> np.ndarray:
+        """Return the ground normal (3,), W, expected under the next landing from the two
+        soles' (`normal`): the stance sole's, or LEVEL when `agree` > 0 and the two are not
+        both tilted within `agree` of each other. A sole across an edge (its heel below,
+        its toe on a step or a tile) tilts alone, a slope tilts both: this costs the walk
+        onto a slope one step of lag."""
+        if self.agree == 0.0 or n_stance[2] == 1.0:
+            return n_stance
+        if n_swing[2] == 1.0:
+            return LEVEL.copy()
+        c = float(np.dot(n_stance, n_swing))
+        return n_stance if math.acos(min(c, 1.0)) <= self.agree else LEVEL.copy()
 
     def normal(self, R_WS) -> np.ndarray:
         """Return the estimated ground normal (3,), W, under a sole of frame R_WS (3, 3)."""

@@ -162,7 +162,10 @@ def _ground_estimate(config: WalkConfig, setup: WalkingSetup) -> GroundEstimate 
     g = config.gait
     if not g.ground_estimate or setup.terrain is not None:
         return None
-    return GroundEstimate(math.radians(g.ground_min_tilt), math.radians(g.ground_max_tilt))
+    return GroundEstimate(
+        math.radians(g.ground_min_tilt), math.radians(g.ground_max_tilt),
+        math.radians(g.ground_agree),
+    )  # fmt: skip
 
 
 # [s] a change of the step timing leaves at least this long to the touchdown

@@ -268,6 +268,7 @@ class FootstepPlanner(LeafSystem):
         if self.ground is not None:
             n_st = self.ground.normal(self.robot.foot_pose(kin, self.legs[stance].foot)[0])
             n_sw = self.ground.normal(self.robot.foot_pose(kin, self.legs[other(stance)].foot)[0])
+            n_st = self.ground.landing_normal(n_st, n_sw)
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
         u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
         adjusted, cop = np.zeros(2), np.zeros(2)
@@ -433,7 +434,7 @@ class FootstepPlanner(LeafSystem):
         n_st, z_land = old[PLAN_GROUND], old[PLAN_P_LAND][2]
         if self.ground is not None:  # the stance sole settles on its ground: read it again
             R_st, p_st = self.robot.foot_pose(kin, self.legs[int(old[PLAN_STANCE])].foot)
-            n_st = self.ground.normal(R_st)
+            n_st = self.ground.landing_normal(self.ground.normal(R_st), old[PLAN_N_SWING0])
             # on a slope, the plane through the sole where it is now (it may have turned
             # onto the slope since the touchdown, its centre moving by up to a centimetre);
             # level, at the stance's height at the touchdown (as `_decide`)
