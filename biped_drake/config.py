@@ -106,6 +106,9 @@ class GaitConfig:
     # [deg] and only when the swing sole stood on ground within this of the stance sole's
     # (a sole across an edge tilts alone; 0: the stance sole alone)
     ground_agree: float = 0.0
+    # [rad/s] a stance sole turning faster than this is not read (still landing, or rocking
+    # on an edge under a push: the planner keeps what it read before)
+    ground_settled_rate: float = 0.2
     # the swing in progress shortened (or lengthened) when its landing point is out of reach
     # (control.step_timing; needs adaptation), its duration from lift-off kept within
     # [min_swing, the nominal swing + max_swing_stretch]; timing_weight [m/s]: a change of
@@ -188,6 +191,8 @@ class GaitConfig:
                       unit="deg")  # fmt: skip
         in_range(p + "ground_min_tilt", self.ground_min_tilt, 0.0, hi, hi_open=True, unit="deg")
         in_range(p + "ground_agree", self.ground_agree, 0.0, 30.0, unit="deg")
+        in_range(p + "ground_settled_rate", self.ground_settled_rate, 0.0, 100.0, lo_open=True,
+                 unit="rad/s")  # fmt: skip
         if not isinstance(self.step_timing, bool):
             raise ConfigError(p + "step_timing", f"must be true or false, got {self.step_timing!r}")
         if self.step_timing and not self.adaptation:

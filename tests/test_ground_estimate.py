@@ -175,3 +175,35 @@ def test_up_a_blind_6_degree_slope_the_estimate_keeps_walking():
     tilt = np.degrees(np.arccos(np.clip(ground[:, 2], -1.0, 1.0)))
     late = on.log["t"] > 6.0  # on the slope: the slope read from the soles (they rock
     assert np.median(tilt[late]) == pytest.approx(6.0, abs=0.05)  # by up to 1 deg landing)
+
+
+def test_the_link_angular_speed_is_the_frames_rate_of_turn():
+    """|omega| from the motion subspace against the finite difference of the sole frame
+    (central, h = 1e-6 s: truncation ~h^2, rounding ~1e-16/h; 1e-6 relative)."""
+    from biped_drake.control.ground_estimate import link_angular_speed
+    from biped_drake.model.robot import RobotModel
+    from biped_drake.rotation import rotation_log
+    from biped_drake.sim.impulse_kernels import euler_positions  # Eqs 45-49: x(t + h)
+
+    robot = RobotModel.from_file("models/biped20.urdf")
+    rng = np.random.default_rng(5)
+    x, v = robot.random_state(rng, joint_range=0.5)
+    foot = robot.feet[0]
+    kin = robot.kinematics(x)
+    w = link_angular_speed(kin, foot.link, v)
+    h = 1e-6
+    R = []
+    for s in (-1.0, 1.0):
+        x_s = np.empty_like(x)
+        euler_positions(x, v, s * h, x_s)
+        R.append(robot.foot_pose(robot.kinematics(x_s), foot)[0])
+    w_fd = np.linalg.norm(rotation_log(R[1] @ R[0].T)) / (2 * h)
+    assert w == pytest.approx(w_fd, rel=1e-6)
+    assert w > 0.1  # a random state turns the sole
+
+
+def test_a_turning_sole_is_not_read():
+    est = GroundEstimate(0.0, 0.2, settled=0.2)
+    assert est.is_settled(0.19) and not est.is_settled(0.21)
+    with pytest.raises(ValueError, match="settled"):
+        GroundEstimate(0.0, 0.2, settled=0.0)

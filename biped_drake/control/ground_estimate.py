@@ -36,9 +36,16 @@ from biped_drake.control.plan import (
 )
 from biped_drake.rotation import rotation_log
 
-__all__ = ["LEVEL", "GroundEstimate", "GroundSwing", "plane_height"]
+__all__ = ["LEVEL", "GroundEstimate", "GroundSwing", "link_angular_speed", "plane_height"]
 
 LEVEL = np.array([0.0, 0.0, 1.0])
+
+
+def link_angular_speed(kin, link: int, v) -> float:
+    """Return |omega_WL| [rad/s] of a link from the kinematics' motion subspace S (world,
+    angular rows first) over the link's ancestor columns (`model.dynamics.Kinematics`)."""
+    w = kin.S[:3] @ (kin.mask[link] * v)
+    return math.sqrt(float(w @ w))
 
 
 def plane_height(p_xy, point, normal) -> float:
@@ -52,11 +59,14 @@ class GroundEstimate:
     """The ground's normal read from a sole frame: level below min_tilt [rad], its tilt
     clipped to max_tilt [rad] (`gait.ground_min_tilt`, `gait.ground_max_tilt`, in deg there);
     under the landing, the stance sole's when the swing sole at lift-off stood on ground
-    within `agree` [rad] of it (`landing_normal`; 0: the stance sole's alone)."""
+    within `agree` [rad] of it (`landing_normal`; 0: the stance sole's alone). A sole turning
+    faster than `settled` [rad/s] is not read (`is_settled`: it is still landing, or it rocks
+    on an edge under a push; the planner keeps what it read before)."""
 
     min_tilt: float
     max_tilt: float
     agree: float = 0.0
+    settled: float = math.inf
 
     def __post_init__(self):
         if not 0.0 <= self.min_tilt < self.max_tilt < 0.5 * math.pi:
@@ -65,6 +75,12 @@ class GroundEstimate:
             )
         if not 0.0 <= self.agree < 0.5 * math.pi:
             raise ValueError(f"need 0 <= agree < pi/2 [rad], got {self.agree}")
+        if not self.settled > 0.0:
+            raise ValueError(f"need settled > 0 [rad/s], got {self.settled}")
+
+    def is_settled(self, angular_speed: float) -> bool:
+        """Return True when a sole turning at angular_speed [rad/s] may be read."""
+        return angular_speed <= self.settled
 
     def landing_normal(self, n_stance, n_swing) -> np.ndarray:
         """Return the ground normal (3,), W, expected under the next landing from the two

@@ -164,7 +164,7 @@ def _ground_estimate(config: WalkConfig, setup: WalkingSetup) -> GroundEstimate 
         return None
     return GroundEstimate(
         math.radians(g.ground_min_tilt), math.radians(g.ground_max_tilt),
-        math.radians(g.ground_agree),
+        math.radians(g.ground_agree), g.ground_settled_rate,
     )  # fmt: skip
 
 

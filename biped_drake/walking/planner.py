@@ -22,7 +22,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from biped_drake.control import dipm
 from biped_drake.control.footholds import TerrainSwing, snap_foothold
-from biped_drake.control.ground_estimate import LEVEL, GroundEstimate, GroundSwing, plane_height
+from biped_drake.control.ground_estimate import (
+    LEVEL,
+    GroundEstimate,
+    GroundSwing,
+    link_angular_speed,
+    plane_height,
+)
 from biped_drake.control.plan import (
     PLAN_COM0,
     PLAN_COP,
@@ -266,8 +272,12 @@ class FootstepPlanner(LeafSystem):
         # or on the plane of the stance sole (the ground estimate)
         n_st = n_sw = LEVEL
         if self.ground is not None:
-            n_st = self.ground.normal(self.robot.foot_pose(kin, self.legs[stance].foot)[0])
             n_sw = self.ground.normal(self.robot.foot_pose(kin, self.legs[other(stance)].foot)[0])
+            foot = self.legs[stance].foot
+            if self.ground.is_settled(link_angular_speed(kin, foot.link, v)):
+                n_st = self.ground.normal(self.robot.foot_pose(kin, foot)[0])
+            else:  # still turning onto its ground: the ground the other sole stood on
+                n_st = n_sw
             n_st = self.ground.landing_normal(n_st, n_sw)
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
         u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
@@ -432,8 +442,10 @@ class FootstepPlanner(LeafSystem):
             )
         moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
         n_st, z_land = old[PLAN_GROUND], old[PLAN_P_LAND][2]
-        if self.ground is not None:  # the stance sole settles on its ground: read it again
-            R_st, p_st = self.robot.foot_pose(kin, self.legs[int(old[PLAN_STANCE])].foot)
+        foot = self.legs[int(old[PLAN_STANCE])].foot if self.ground is not None else None
+        if foot is not None and self.ground.is_settled(link_angular_speed(kin, foot.link, v)):
+            # the stance sole has settled on its ground (or stays there): read it again
+            R_st, p_st = self.robot.foot_pose(kin, foot)
             n_st = self.ground.landing_normal(self.ground.normal(R_st), old[PLAN_N_SWING0])
             # on a slope, the plane through the sole where it is now (it may have turned
             # onto the slope since the touchdown, its centre moving by up to a centimetre);
