@@ -207,3 +207,35 @@ def test_a_turning_sole_is_not_read():
     assert est.is_settled(0.19) and not est.is_settled(0.21)
     with pytest.raises(ValueError, match="settled"):
         GroundEstimate(0.0, 0.2, settled=0.0)
+
+
+@pytest.mark.slow
+def test_down_a_blind_8_degree_slope_the_recovering_controller_walks_on():
+    """The issue's "slopes up and down 8 deg", blind: completed at >= 80 % of the command
+    (measured 0.243 m/s). The plane goes through the stance sole where it is after it turned
+    onto the slope; through its position at the touchdown the next swing landed 52 ms late
+    and the walk fell at 5.3 s."""
+    r = _walk("slope:-8", True, 10.0, sagittal_cop_offset=0.04)
+    assert r.outcome == "completed", r.reason
+    assert r.metrics["mean_speed"] >= 0.8 * 0.25
+
+
+@pytest.mark.slow
+def test_a_sole_rocking_under_a_push_is_not_read_as_a_slope():
+    """The push map's weakest cell (80 % of the swing, inward, 7.25 N s) on flat ground:
+    read while it rocked at 2-25 rad/s, the stance sole moved the landing by up to 1.2 cm
+    and the walk fell; with the rate gate it walks on, bitwise as without the estimate."""
+    from biped_drake import WalkConfig, run_walk
+    from biped_drake.config import PushConfig
+
+    def walk(estimate: bool, rate: float = 0.2):
+        g = GaitConfig(adaptation=True, step_timing=True, touchdown="contact",
+                       ground_estimate=estimate, sagittal_cop_offset=0.04,
+                       ground_settled_rate=rate)  # fmt: skip
+        push = PushConfig(time=3.41, force=[0.0, -72.5, 0.0], duration=0.1)
+        return run_walk(WalkConfig(duration=5.5, verify_every=0, gait=g, pushes=[push]))
+
+    on, off = walk(True), walk(False)
+    assert on.outcome == off.outcome == "completed", (on.reason, off.reason)
+    np.testing.assert_array_equal(on.log["x"], off.log["x"])
+    assert walk(True, rate=100.0).outcome == "fell"  # every sole read, rocking or not
