@@ -239,6 +239,11 @@ class PostureConfig:
     # leaves that part of the push to the step instead of tipping the body to fight it
     # (control.posture.yield_to_step; 0: the paper's; no effect without adaptation)
     push_yield: float = 0.5
+    # [-] the hip strategy: in the same phase the QP's weights of the moment about the COM's
+    # horizontal axes (w4, w5 of Eq 26) are scaled by hip_weight, so the QP meets the COM
+    # force and lets the body turn (angular momentum) where the soles cannot give both
+    # (1: the paper's; no effect without adaptation)
+    hip_weight: float = 1.0
 
     def __post_init__(self):
         for name in (
@@ -263,6 +268,7 @@ class PostureConfig:
         in_range(p + "yaw_friction", self.yaw_friction, 0.0, unit="m")
         in_range(p + "friction_margin", self.friction_margin, 0.0, 1.0, lo_open=True)
         in_range(p + "push_yield", self.push_yield, 0.0, 1.0)
+        in_range(p + "hip_weight", self.hip_weight, 0.0, 1.0, lo_open=True)
         in_range(
             p + "terrain_zmp_margin", self.terrain_zmp_margin, 0.0, 0.05, hi_open=True, unit="m"
         )

@@ -809,3 +809,29 @@ def test_double_support_box_must_fit_the_sole(box):
         return
     with pytest.raises(ValueError, match="double_support_box"):
         FootWrenchQP(mu=MU, mu_yaw=MU_YAW, double_support_box=box)
+
+
+@pytest.mark.parametrize("case", sorted(INFEASIBLE))
+@pytest.mark.parametrize("active_set", [True, False], ids=["active_set", "clarabel"])
+def test_qp_weights_of_one_solve_equal_a_qp_built_with_them(case, active_set):
+    """solve(..., weights=w) is the QP built with C1 = diag(w) (Eq 26; the posture's hip
+    strategy lowers w4, w5 while a step answers a push), bitwise from the same (fresh) warm
+    start; weights=None is the built one's. Infeasible demands, where the weights decide
+    the compromise."""
+    u, s_R, s_L = INFEASIBLE[case]
+    w = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 1.0])
+
+    def fresh(weights=(1.0,) * 6):
+        return FootWrenchQP(mu=MU, mu_yaw=MU_YAW, d_x=DX, d_y=DY, eps=EPS, weights=weights,
+                            active_set=active_set)  # fmt: skip
+
+    f_ref = fresh(w).solve(u, R_RIGHT, R_LEFT, s_R, s_L)
+    np.testing.assert_array_equal(fresh().solve(u, R_RIGHT, R_LEFT, s_R, s_L, weights=w), f_ref)
+    default = fresh().solve(u, R_RIGHT, R_LEFT, s_R, s_L)
+    np.testing.assert_array_equal(
+        fresh().solve(u, R_RIGHT, R_LEFT, s_R, s_L, weights=None), default
+    )
+    if case != "pull_yaw":  # its optimum (no force at all) is every weighting's
+        assert np.abs(default - f_ref).max() > 1e-3  # the weights matter for this demand
+    with pytest.raises(ValueError, match="weights must be > 0"):
+        fresh().solve(u, R_RIGHT, R_LEFT, s_R, s_L, weights=[1.0, 1.0, 1.0, 0.0, 1.0, 1.0])

@@ -207,6 +207,9 @@ def test_adaptation_config(tmp_path):
     for bad in (-0.1, 1.5, "half"):
         with pytest.raises(ConfigError, match="posture.push_yield"):
             PostureConfig(push_yield=bad)
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(ConfigError, match="posture.hip_weight"):
+            PostureConfig(hip_weight=bad)
 
 
 def _steps(log):

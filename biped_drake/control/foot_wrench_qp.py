@@ -80,6 +80,14 @@ def _box(value, d_x: float, d_y: float) -> tuple[float, float]:
     return bx, by
 
 
+def _positive_weights(weights) -> np.ndarray:
+    """Return the C1 diagonal (6,) (Eq 26) as floats; ValueError unless each is > 0."""
+    w = _vector("weights", weights, 6)
+    if not np.all(w > 0.0):
+        raise ValueError(f"weights must be > 0, got {w}")
+    return w
+
+
 def _status(result) -> str:
     """Return the solver's own status string (e.g. Clarabel's "Solved"), else the Drake one."""
     try:
@@ -233,9 +241,7 @@ class FootWrenchQP:
         mu_yaw = _scalar("mu_yaw", mu_yaw, low=0.0, strict=False)
         d_x = _scalar("d_x", d_x, low=0.0, strict=True)
         d_y = _scalar("d_y", d_y, low=0.0, strict=True)
-        w = _vector("weights", weights, 6)
-        if np.any(w <= 0.0):
-            raise ValueError(f"weights must be > 0, got {w}")
+        w = _positive_weights(weights)
         w.setflags(write=False)
         eps = _scalar("eps", eps, low=0.0, strict=False)
         f_z_max = _scalar("f_z_max", f_z_max, low=0.0, strict=True, allow_inf=True)
@@ -327,14 +333,18 @@ class FootWrenchQP:
         """
         return dict(self._stats)
 
-    def solve(self, u_star, r_R, r_L, support_R, support_L, R_WR=None, R_WL=None) -> np.ndarray:
+    def solve(
+        self, u_star, r_R, r_L, support_R, support_L, R_WR=None, R_WL=None, weights=None
+    ) -> np.ndarray:
         """Return f_A (12,) = [f_R, n_R, f_L, n_L] [N, N m], world, n about the foot centers.
 
         u_star: u_E* (6,) [N, N m] about the COM, world (Eq 16); r_R, r_L: foot centers
         relative to the COM (3,) [m], world; support_R/L: bool (z = f_z_max if True, else 0;
-        Eqs 33-34); R_WR, R_WL: foot rotations (3, 3), identity if None. A swing foot's wrench
-        is exactly zero. Diagnostics go to ``last_info``.
+        Eqs 33-34); R_WR, R_WL: foot rotations (3, 3), identity if None; weights: this solve's
+        C1 diagonal (6,) > 0 (Eq 26), the built one if None. A swing foot's wrench is exactly
+        zero. Diagnostics go to ``last_info``.
         """
+        w = self._weights if weights is None else _positive_weights(weights)
         args = (
             _fast_array(u_star, (6,)),
             _fast_array(r_R, (3,)),
@@ -351,7 +361,7 @@ class FootWrenchQP:
         key = (args[3], args[4])
         f_A, wrench = np.empty(12), np.empty(6)
         kernel_args = (
-            self._A_phase[key], self._weights, self._eps, self._f_z_max, self._C2[key], check,
+            self._A_phase[key], w, self._eps, self._f_z_max, self._C2[key], check,
             self.active_set, self._guess[key], self._K, self._A, self._b, self._f0, self._Q,
             self._c0, f_A, self._lam, wrench, self._diag,
         )  # fmt: skip
@@ -367,9 +377,9 @@ class FootWrenchQP:
         if code != NEED_SOLVER:
             self._stats["guess" if code == GUESS else "active_set"] += 1
             return self._finish(f_A, wrench, "active_set", success=True, fallback=False)
-        return self._solve_program(args, f_A, wrench)
+        return self._solve_program(args, f_A, wrench, w)
 
-    def _solve_program(self, args, f_A, wrench) -> np.ndarray:
+    def _solve_program(self, args, f_A, wrench, w) -> np.ndarray:
         """Update the MathematicalProgram with this tick's data (assembled by the kernel),
         solve it with Clarabel, and on failure use ``fallback_distribution``.
         """
@@ -392,7 +402,7 @@ class FootWrenchQP:
             if not s_L:
                 f_A[6:12] = 0.0
             self._guess[s_R, s_L][:] = False  # the next solve of this phase starts afresh
-            diagnostics(K, A, b, u, self._weights, self._eps, C2, f_A, wrench, self._diag)
+            diagnostics(K, A, b, u, w, self._eps, C2, f_A, wrench, self._diag)
             return self._finish(f_A, wrench, status, success=True, fallback=False)
 
         self.num_failures += 1
@@ -405,7 +415,7 @@ class FootWrenchQP:
             self.num_solves,
         )
         f_A = self.fallback_distribution(*args)
-        diagnostics(K, A, b, u, self._weights, self._eps, C2, f_A, wrench, self._diag)
+        diagnostics(K, A, b, u, w, self._eps, C2, f_A, wrench, self._diag)
         return self._finish(f_A, wrench, status, success=False, fallback=True)
 
     @staticmethod

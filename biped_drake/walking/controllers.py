@@ -148,6 +148,8 @@ class PostureController(_UpperLayer):
     push_yield: in single support while the plan's landing point has been moved by the step
     adjustment by more than PUSHED_STEP (the step answers a push), the sagittal COM
     feedback is scaled by 1 - push_yield (`control.posture.yield_to_step`; 0: the paper's).
+    hip_weight: then too, the QP's weights of the moment about the COM's horizontal axes
+    (w4, w5 of Eq 26) are scaled by hip_weight (the hip strategy; 1: the paper's).
     """
 
     def __init__(
@@ -163,11 +165,18 @@ class PostureController(_UpperLayer):
         gravity=(0.0, 0.0, -GRAVITY),
         clock: StepClock | None = None,
         push_yield: float = 0.0,
+        hip_weight: float = 1.0,
     ):
         super().__init__()
         if not 0.0 <= push_yield <= 1.0:
             raise ValueError(f"push_yield must be in [0, 1], got {push_yield}")
+        if not 0.0 < hip_weight <= 1.0:
+            raise ValueError(f"hip_weight must be in (0, 1], got {hip_weight}")
         self.push_yield = float(push_yield)
+        self._hip_weights = None  # the QP's C1 diagonal while a step answers a push
+        if hip_weight < 1.0:
+            self._hip_weights = np.array(qp.weights, dtype=float)
+            self._hip_weights[3:5] *= hip_weight
         self.robot, self.legs, self.schedule, self.ref, self.qp = (
             robot,
             legs,
@@ -204,10 +213,13 @@ class PostureController(_UpperLayer):
         p_c = dynamics.center_of_mass(robot.tree, kin)
         v_c = dynamics.com_jacobian(robot.tree, kin) @ v
         p_ref, v_ref, a_ref = self.ref.posture_target(t1, plan)
-        if self.push_yield > 0.0 and support != DOUBLE and plan[PLAN_STEP] >= 0:
-            if answers_push(plan[PLAN_P_LAND][:2] - plan[PLAN_U]):
-                heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's walk)
-                p_ref, v_ref = yield_to_step(p_ref, v_ref, p_c, v_c, heading, self.push_yield)
+        weights = None  # the QP's own
+        if (self.push_yield > 0.0 or self._hip_weights is not None) and support != DOUBLE:
+            if plan[PLAN_STEP] >= 0 and answers_push(plan[PLAN_P_LAND][:2] - plan[PLAN_U]):
+                if self.push_yield > 0.0:
+                    heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's)
+                    p_ref, v_ref = yield_to_step(p_ref, v_ref, p_c, v_c, heading, self.push_yield)
+                weights = self._hip_weights
         R_ref, w_ref = self.ref.attitude(t1)
         u_star = posture_feedback(
             p_c, v_c, x[3:12].reshape(3, 3), v[3:6],
@@ -219,7 +231,7 @@ class PostureController(_UpperLayer):
         R_L, p_L = robot.foot_pose(kin, self.legs[LEFT].foot)
         sup_R = support in (DOUBLE, RIGHT)
         sup_L = support in (DOUBLE, LEFT)
-        f_A = self.qp.solve(u_star, p_R - p_c, p_L - p_c, sup_R, sup_L, R_R, R_L)
+        f_A = self.qp.solve(u_star, p_R - p_c, p_L - p_c, sup_R, sup_L, R_R, R_L, weights)
         discrete_state.get_mutable_vector(0).SetFromVector(f_A)
         discrete_state.get_mutable_vector(1).SetFromVector(np.concatenate([p_ref, v_ref, a_ref]))
 

@@ -250,6 +250,7 @@ def _add_controllers(builder, config: WalkConfig, setup: WalkingSetup):
             control_ticks=config.control_ticks,
             clock=clock,
             push_yield=p.push_yield,
+            hip_weight=p.hip_weight,
         )  # fmt: skip
     )
     posture.set_name("posture_controller")
