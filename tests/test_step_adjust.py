@@ -378,3 +378,15 @@ def test_the_posture_controller_yields_to_a_step_that_answers_a_backward_push():
                             posture=PostureConfig(push_yield=push_yield))  # fmt: skip
         logs.append(run_walk(config).log["x"])
     assert np.array_equal(logs[0], logs[1])
+
+
+def test_is_lateral_reads_the_heading_frame():
+    """is_lateral: |sideways| > |along| in the frame turned by the heading about z."""
+    from biped_drake.control.step_adjust import is_lateral
+
+    assert is_lateral([0.01, 0.02], 0.0) and not is_lateral([0.02, 0.01], 0.0)
+    h = math.radians(90.0)  # walking along +y: a move along x is sideways
+    assert is_lateral([0.02, 0.01], h) and not is_lateral([0.01, 0.02], h)
+    h = math.radians(30.0)
+    side = [-math.sin(h), math.cos(h)]
+    assert is_lateral(side, h) and not is_lateral([math.cos(h), math.sin(h)], h)

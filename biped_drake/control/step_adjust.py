@@ -47,6 +47,7 @@ __all__ = [
     "adjusted_landing",
     "capture_point",
     "filtered_landing",
+    "is_lateral",
     "landing_error",
 ]
 
@@ -57,6 +58,13 @@ def answers_push(moved) -> bool:
     """Return True when the step adjustment's move of a landing point, moved (2,) [m] in W,
     answers a push (|moved| > PUSHED_STEP)."""
     return float(np.hypot(moved[0], moved[1])) > PUSHED_STEP
+
+
+def is_lateral(d, heading: float) -> bool:
+    """Return True when a horizontal vector d (2,+) in W points more sideways than along the
+    heading [rad] (the walk's x axis turned by heading about z)."""
+    c, s = math.cos(heading), math.sin(heading)
+    return abs(-s * d[0] + c * d[1]) > abs(c * d[0] + s * d[1])
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ from biped_drake.control.plan import (
 )
 from biped_drake.control.posture import PostureGains, posture_feedback, yield_to_step
 from biped_drake.control.reference import WalkingReference
-from biped_drake.control.step_adjust import answers_push
+from biped_drake.control.step_adjust import answers_push, is_lateral
 from biped_drake.control.swing import (
     clearance_phase,
     clearance_swing,
@@ -148,8 +148,10 @@ class PostureController(_UpperLayer):
     push_yield: in single support while the plan's landing point has been moved by the step
     adjustment by more than PUSHED_STEP (the step answers a push), the sagittal COM
     feedback is scaled by 1 - push_yield (`control.posture.yield_to_step`; 0: the paper's).
-    hip_weight: then too, the QP's weights of the moment about the COM's horizontal axes
-    (w4, w5 of Eq 26) are scaled by hip_weight (the hip strategy; 1: the paper's).
+    hip_weight: then too, when the capture point's error points more sideways than along
+    the heading (a lateral push), the QP's weights of the moment about the COM's
+    horizontal axes (w4, w5 of Eq 26) are scaled by hip_weight (the hip strategy; 1: the
+    paper's).
     """
 
     def __init__(
@@ -215,11 +217,15 @@ class PostureController(_UpperLayer):
         p_ref, v_ref, a_ref = self.ref.posture_target(t1, plan)
         weights = None  # the QP's own
         if (self.push_yield > 0.0 or self._hip_weights is not None) and support != DOUBLE:
-            if plan[PLAN_STEP] >= 0 and answers_push(plan[PLAN_P_LAND][:2] - plan[PLAN_U]):
+            moved = plan[PLAN_P_LAND][:2] - plan[PLAN_U]
+            if plan[PLAN_STEP] >= 0 and answers_push(moved):
+                heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's)
+                # the push's direction: the capture point's error (the DCM's, Eq 37's omega)
+                xi_err = (p_c - p_ref) + (v_c - v_ref) / self.ref.gait.omega
                 if self.push_yield > 0.0:
-                    heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's)
                     p_ref, v_ref = yield_to_step(p_ref, v_ref, p_c, v_c, heading, self.push_yield)
-                weights = self._hip_weights
+                if is_lateral(xi_err, heading):  # sagittally the yield's trunk comes first
+                    weights = self._hip_weights
         R_ref, w_ref = self.ref.attitude(t1)
         u_star = posture_feedback(
             p_c, v_c, x[3:12].reshape(3, 3), v[3:6],
