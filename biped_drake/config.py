@@ -91,6 +91,10 @@ class GaitConfig:
     # the foot goes on down at up to extension_speed for at most max_swing_extension)
     touchdown: str = "time"
     touchdown_force: float = 30.0  # [N]
+    # [N] in the swing's final descent, up to its nominal tick, a load above this latches
+    # the touch and the step starts on that tick (0: off, touchdown_force); early contacts
+    # and the extension need touchdown_force
+    touch_force: float = 0.0
     earliest_touchdown: float = 0.5  # swing phase m in (0, 1]
     max_swing_extension: float = 0.2  # [s]
     extension_speed: float = 0.3  # [m/s]
@@ -177,6 +181,7 @@ class GaitConfig:
             raise ConfigError(p + "arm_swing", f"must be true or false, got {self.arm_swing!r}")
         choice(p + "touchdown", self.touchdown, ("time", "contact"))
         in_range(p + "touchdown_force", self.touchdown_force, 0.0, 1000.0, lo_open=True, unit="N")
+        in_range(p + "touch_force", self.touch_force, 0.0, 1000.0, unit="N")
         in_range(p + "earliest_touchdown", self.earliest_touchdown, 0.0, 1.0, lo_open=True)
         in_range(p + "max_swing_extension", self.max_swing_extension, 0.0, 1.0, unit="s")
         in_range(p + "extension_speed", self.extension_speed, 0.0, 2.0, unit="m/s")

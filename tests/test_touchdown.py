@@ -142,3 +142,25 @@ def test_a_blind_step_up_is_walked_on_with_touchdown_by_contact():
     assert outcomes["time"].outcome == "fell"
     assert outcomes["contact"].outcome == "completed"
     assert outcomes["contact"].metrics["mean_speed"] >= 0.8 * 0.25
+
+
+@pytest.mark.slow
+def test_a_light_touch_in_the_final_descent_keeps_the_nominal_ticks():
+    """0.4 m/s, 0.5 s/step on flat ground: the swing reaches its landing point at rest and
+    its sole is barely loaded at the nominal tick; at the 30 N touchdown force every other
+    step starts ~11 ms late (measured: 522-524 ticks instead of 512), with gait.touch_force
+    5 N every step starts on its nominal tick."""
+
+    def starts(touch_force):
+        g = GaitConfig(adaptation=True, step_timing=True, touchdown="contact", velocity=0.4,
+                       touch_force=touch_force)  # fmt: skip
+        config = WalkConfig(duration=4.0, verify_every=0, gait=g)
+        result = run_walk(config)
+        assert result.outcome == "completed"
+        return np.diff(_starts(result, config))
+
+    step = GaitSchedule.from_seconds(1.0 / 1024, 1.0, 0.5, 0.05).step_ticks
+    late = starts(0.0)
+    assert np.any(late[1:] > step)  # the first step is the initial movement's
+    on_time = starts(5.0)
+    assert np.all(on_time[1:] == step)

@@ -206,13 +206,17 @@ class FootstepPlanner(LeafSystem):
         if local >= td.earliest_ticks:
             swing = other(int(old[PLAN_STANCE]))
             touched, held = context.get_discrete_state(self._touched).get_value()
-            loaded = self.wrench_port.Eval(context)[self._fz[swing]] > td.force
+            fz = self.wrench_port.Eval(context)[self._fz[swing]]
+            loaded = fz > td.force
             held = held + 1.0 if loaded else 0.0  # ticks the sole has been loaded in a row
             high = False  # the swing reference still above the final descent
             if n + 1 < end:
                 z = self._swing_z(old, self._clock.swing_phase(old, n + 1))
                 high = z - old[PLAN_P_LAND][2] > td.early_height
-            touched = touched or (loaded and not high)  # a touch in the final descent
+            # a touch in the final descent, up to the nominal tick: any load above
+            # touch_force; in the extension (late) the touchdown force
+            light = td.touch_force if n + 1 <= end else td.force
+            touched = touched or (fz > light and not high)
             discrete_state.get_mutable_vector(self._touched).SetFromVector([touched, held])
             if high:  # early: the sole loaded for a while (not a scuff) with the foot up
                 landed = held >= td.confirm_ticks
@@ -507,3 +511,7 @@ class Touchdown:
     swing_height: float  # [m] the swing's peak height (Eq 44)
     early_height: float  # [m] a contact counts as early while the swing reference is higher
     confirm_ticks: int  # an early contact must load the sole this many ticks in a row
+    # [N] in the final descent, up to the nominal tick, a lighter load latches the touch (on
+    # flat ground the swing reaches its landing point at rest, the sole barely loaded: at
+    # 30 N every other step started ~11 ms late at 0.4 m/s, 0.5 s/step); inf: force
+    touch_force: float = math.inf
