@@ -27,6 +27,7 @@ interrupted.
 from __future__ import annotations
 
 import sys
+import textwrap
 from pathlib import Path
 
 from biped_drake.cli import ScriptParser, add_set_argument, controller_label, positive, settings_of
@@ -113,11 +114,12 @@ def plot(
         ax.set_xticks(range(len(mine)), labels, fontsize="small")
         ax.set_ylim(0, 1.3)
         ax.set_ylabel("speed / command")
-        ax.set_title(
+        title = (
             f"{fam} ({'known' if known else 'blind'}, {plant} plant{label}): speed / command; "
-            "green passes, red text: fell",
-            fontsize="medium", loc="left",
-        )  # fmt: skip
+            "green passes, red text: fell"
+        )
+        # a long controller label wraps instead of running off the figure's edge
+        ax.set_title(textwrap.fill(title, 150), fontsize="medium", loc="left")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
