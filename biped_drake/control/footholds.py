@@ -130,6 +130,16 @@ def clearance_height(terrain: Terrain, p0, p1, half_length: float, n: int = 41) 
 CLEARANCE_MARGIN = 0.005  # [m] ground this far beyond the soles' ends (at lift-off, landing) counts
 
 
+def swing_over(ground: float, p0, p1, n0, n1, yaw0: float, yaw1: float, swing_height: float):
+    """Return (top [m], R_WS at lift-off, the rotation vector [rad] from it to the landing's
+    sole frame, W) of a swing from p0 to p1 (3,) [m] over ground [m] at its highest, the
+    soles on surfaces of unit normals n0, n1 (3,) yawed by yaw0, yaw1 [rad]: the input of
+    `control.swing.clearance_swing`; top is swing_height [m] above the highest of ground,
+    p0 and p1."""
+    R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
+    return max(ground, p0[2], p1[2]) + swing_height, R0, rotation_log(R1 @ R0.T)
+
+
 class TerrainSwing:
     """The swing over known terrain of a footstep plan (`control.plan`), cached per step:
     `of(plan)` returns None where Eqs 43-44 do (level ground between the soles), else (top
@@ -156,7 +166,6 @@ class TerrainSwing:
         over = None
         if not level or tilted:
             _, yaw0, yaw1 = plan[PLAN_YAW]
-            R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
-            over = (max(ground, p0[2], p1[2]) + self.swing_height, R0, rotation_log(R1 @ R0.T))
+            over = swing_over(ground, p0, p1, n0, n1, yaw0, yaw1, self.swing_height)
         self._key, self._over = key, over
         return over

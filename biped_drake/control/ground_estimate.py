@@ -14,7 +14,7 @@ planner puts the next landing on it and the leg controller turns the swing sole 
 lift-off ground onto it (`GroundSwing`, the known-terrain swing of `control.footholds` over
 the estimated plane), so the swing touches down on time and flat instead of early on its toe.
 
-Pure numpy. Imports: biped_drake.control (plan, footholds), rotation.
+Pure numpy. Imports: biped_drake.control (plan, footholds).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from biped_drake.control.footholds import CLEARANCE_MARGIN, surface_frame
+from biped_drake.control.footholds import CLEARANCE_MARGIN, swing_over
 from biped_drake.control.plan import (
     PLAN_GROUND,
     PLAN_N_SWING0,
@@ -34,11 +34,23 @@ from biped_drake.control.plan import (
     PLAN_STEP,
     PLAN_YAW,
 )
-from biped_drake.rotation import rotation_log
 
-__all__ = ["LEVEL", "GroundEstimate", "GroundSwing", "link_angular_speed", "plane_height"]
+__all__ = [
+    "LEVEL",
+    "GroundEstimate",
+    "GroundSwing",
+    "is_level",
+    "link_angular_speed",
+    "plane_height",
+]
 
 LEVEL = np.array([0.0, 0.0, 1.0])
+
+
+def is_level(n) -> bool:
+    """Return True for an estimated normal (3,) that is LEVEL (exactly: `GroundEstimate`
+    returns LEVEL itself below its min_tilt)."""
+    return n[2] == 1.0
 
 
 def link_angular_speed(kin, link: int, v) -> float:
@@ -88,9 +100,9 @@ class GroundEstimate:
         both tilted within `agree` of each other. A sole across an edge (its heel below,
         its toe on a step or a tile) tilts alone, a slope tilts both: this costs the walk
         onto a slope one step of lag."""
-        if self.agree == 0.0 or n_stance[2] == 1.0:
+        if self.agree == 0.0 or is_level(n_stance):
             return n_stance
-        if n_swing[2] == 1.0:
+        if is_level(n_swing):
             return LEVEL.copy()
         c = float(np.dot(n_stance, n_swing))
         return n_stance if math.acos(min(c, 1.0)) <= self.agree else LEVEL.copy()
@@ -125,7 +137,7 @@ class GroundSwing:
     def of(self, plan):
         """Return the swing over the estimated ground of plan (see the class), or None."""
         n0, n1 = plan[PLAN_N_SWING0], plan[PLAN_GROUND]
-        if n0[2] == 1.0 and n1[2] == 1.0:  # level both ends (exactly: GroundEstimate's LEVEL)
+        if is_level(n0) and is_level(n1):
             return None
         p0, p1, p_st = plan[PLAN_P_SWING0], plan[PLAN_P_LAND], plan[PLAN_P_STANCE]
         key = (plan[PLAN_STEP], *p1, *p0, *n0, *n1)
@@ -137,7 +149,6 @@ class GroundSwing:
         ends = (p0[:2] - self.reach * u, p1[:2] + self.reach * u)
         ground = max(plane_height(e, p_st, n1) for e in ends)
         _, yaw0, yaw1 = plan[PLAN_YAW]
-        R0, R1 = surface_frame(n0, yaw0), surface_frame(n1, yaw1)
-        over = (max(ground, p0[2], p1[2]) + self.swing_height, R0, rotation_log(R1 @ R0.T))
+        over = swing_over(ground, p0, p1, n0, n1, yaw0, yaw1, self.swing_height)
         self._key, self._over = key, over
         return over

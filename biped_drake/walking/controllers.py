@@ -220,12 +220,15 @@ class PostureController(_UpperLayer):
             moved = plan[PLAN_P_LAND][:2] - plan[PLAN_U]
             if plan[PLAN_STEP] >= 0 and answers_push(moved):
                 heading = plan[PLAN_YAW.start]  # the stance sole's yaw (0: the paper's)
-                # the push's direction: the capture point's error (the DCM's, Eq 37's omega)
-                xi_err = (p_c - p_ref) + (v_c - v_ref) / self.ref.gait.omega
+                if self._hip_weights is not None:
+                    # the push's direction: the capture point's error (Eq 37's omega), from
+                    # the target before the yield moves it; sagittally the yield's trunk
+                    # comes first
+                    xi_err = (p_c - p_ref) + (v_c - v_ref) / self.ref.gait.omega
+                    if is_lateral(xi_err, heading):
+                        weights = self._hip_weights
                 if self.push_yield > 0.0:
                     p_ref, v_ref = yield_to_step(p_ref, v_ref, p_c, v_c, heading, self.push_yield)
-                if is_lateral(xi_err, heading):  # sagittally the yield's trunk comes first
-                    weights = self._hip_weights
         R_ref, w_ref = self.ref.attitude(t1)
         u_star = posture_feedback(
             p_c, v_c, x[3:12].reshape(3, 3), v[3:6],

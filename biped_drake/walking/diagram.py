@@ -153,7 +153,7 @@ def _touchdown(config: WalkConfig, setup: WalkingSetup) -> Touchdown | None:
         swing_height=g.swing_height,
         early_height=g.early_touchdown_height,
         confirm_ticks=max(1, int(round(TOUCHDOWN_CONFIRM / s.time_step))),
-        touch_force=min(g.touch_force or g.touchdown_force, g.touchdown_force),  # 0: off
+        touch_force=g.touch_force or math.inf,  # 0: off (the touchdown force)
     )
 
 

@@ -26,6 +26,7 @@ from biped_drake.control.ground_estimate import (
     LEVEL,
     GroundEstimate,
     GroundSwing,
+    is_level,
     link_angular_speed,
     plane_height,
 )
@@ -215,7 +216,7 @@ class FootstepPlanner(LeafSystem):
                 high = z - old[PLAN_P_LAND][2] > td.early_height
             # a touch in the final descent, up to the nominal tick: any load above
             # touch_force; in the extension (late) the touchdown force
-            light = td.touch_force if n + 1 <= end else td.force
+            light = min(td.touch_force, td.force) if n + 1 <= end else td.force
             touched = touched or (fz > light and not high)
             discrete_state.get_mutable_vector(self._touched).SetFromVector([touched, held])
             if high:  # early: the sole loaded for a while (not a scuff) with the foot up
@@ -227,6 +228,15 @@ class FootstepPlanner(LeafSystem):
                 self.num_late += n + 1 > end
                 return True
         return False
+
+    def _stance_ground(self, kin, v, stance: int):
+        """Return (the ground normal (3,) read from the stance sole, its centre (3,) [m]), W,
+        or None while that sole turns faster than the estimate's settled rate."""
+        foot = self.legs[stance].foot
+        if not self.ground.is_settled(link_angular_speed(kin, foot.link, v)):
+            return None
+        R_WS, p_WS = self.robot.foot_pose(kin, foot)
+        return self.ground.normal(R_WS), p_WS
 
     def _swing_z(self, plan, m: float) -> float:
         """Return the swing reference's height [m] at phase m: the leg controller's (Eq 44,
@@ -277,12 +287,9 @@ class FootstepPlanner(LeafSystem):
         n_st = n_sw = LEVEL
         if self.ground is not None:
             n_sw = self.ground.normal(self.robot.foot_pose(kin, self.legs[other(stance)].foot)[0])
-            foot = self.legs[stance].foot
-            if self.ground.is_settled(link_angular_speed(kin, foot.link, v)):
-                n_st = self.ground.normal(self.robot.foot_pose(kin, foot)[0])
-            else:  # still turning onto its ground: the ground the other sole stood on
-                n_st = n_sw
-            n_st = self.ground.landing_normal(n_st, n_sw)
+            read = self._stance_ground(kin, v, stance)
+            # still turning onto its ground: the ground the other sole stood on
+            n_st = n_sw if read is None else self.ground.landing_normal(read[0], n_sw)
         # The ending step's landing command: the DIPM's, or where the adjustment moved it.
         u_prev, shift = old[PLAN_U], old[PLAN_SHIFT]
         adjusted, cop = np.zeros(2), np.zeros(2)
@@ -446,16 +453,14 @@ class FootstepPlanner(LeafSystem):
             )
         moved = not np.array_equal(land, old[PLAN_P_LAND][:2])
         n_st, z_land = old[PLAN_GROUND], old[PLAN_P_LAND][2]
-        foot = self.legs[int(old[PLAN_STANCE])].foot if self.ground is not None else None
-        if foot is not None and self.ground.is_settled(link_angular_speed(kin, foot.link, v)):
-            # the stance sole has settled on its ground (or stays there): read it again
-            R_st, p_st = self.robot.foot_pose(kin, foot)
-            n_st = self.ground.landing_normal(self.ground.normal(R_st), old[PLAN_N_SWING0])
+        stance = int(old[PLAN_STANCE])
+        read = self._stance_ground(kin, v, stance) if self.ground is not None else None
+        if read is not None:  # the stance sole has settled on its ground: read it again
+            n_st = self.ground.landing_normal(read[0], old[PLAN_N_SWING0])
             # on a slope, the plane through the sole where it is now (it may have turned
             # onto the slope since the touchdown, its centre moving by up to a centimetre);
             # level, at the stance's height at the touchdown (as `_decide`)
-            level = n_st[2] == 1.0
-            z_land = old[PLAN_P_STANCE][2] if level else plane_height(land, p_st, n_st)
+            z_land = old[PLAN_P_STANCE][2] if is_level(n_st) else plane_height(land, read[1], n_st)
         regrounded = not (np.array_equal(n_st, old[PLAN_GROUND]) and z_land == old[PLAN_P_LAND][2])
         if not (moved or regrounded) and not np.any(old[PLAN_LAND_RATE]):
             return
@@ -513,5 +518,5 @@ class Touchdown:
     confirm_ticks: int  # an early contact must load the sole this many ticks in a row
     # [N] in the final descent, up to the nominal tick, a lighter load latches the touch (on
     # flat ground the swing reaches its landing point at rest, the sole barely loaded: at
-    # 30 N every other step started ~11 ms late at 0.4 m/s, 0.5 s/step); inf: force
+    # 30 N every other step started ~11 ms late at 0.4 m/s, 0.5 s/step); inf: `force`
     touch_force: float = math.inf
